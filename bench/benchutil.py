@@ -7,8 +7,9 @@ import subprocess
 import time
 
 
-def timed(cmd: list[str] | str, shell: bool = False,
-          env: dict[str, str] | None = None) -> tuple[float, float, str]:
+def timed(
+    cmd: list[str] | str, shell: bool = False, env: dict[str, str] | None = None
+) -> tuple[float, float, str]:
     """Runs a command; returns (seconds, peak RSS in MiB, stdout).
 
     The RSS is the command's own, from wait4 on its process (for a shell

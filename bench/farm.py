@@ -71,8 +71,9 @@ def _with_pool(n: int, jobs: Sequence[Any], warm: farm.MovieJob | None) -> float
     return wall
 
 
-def _with_farm(n: int, jobs: Sequence[Any], warm: farm.MovieJob | None,
-               manifest: Path) -> tuple[float, float]:
+def _with_farm(
+    n: int, jobs: Sequence[Any], warm: farm.MovieJob | None, manifest: Path
+) -> tuple[float, float]:
     """Wall time and the time the workers spent in the jobs."""
     with farm.open_cluster(f"local:{n}", dashboard=False) as client:
         client.wait_for_workers(n, timeout=120)
@@ -128,22 +129,30 @@ def _tiny_ribs(folder: Path, n: int) -> list[farm.RibJob]:
 
 def _same(a: Path, b: Path) -> bool:
     names = sorted(p.name for p in a.glob("frame_*.png"))
-    return bool(names) and names == sorted(p.name for p in b.glob("frame_*.png")) and all(
-        (a / n).read_bytes() == (b / n).read_bytes() for n in names)
+    return (
+        bool(names)
+        and names == sorted(p.name for p in b.glob("frame_*.png"))
+        and all((a / n).read_bytes() == (b / n).read_bytes() for n in names)
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=8, help="demo movie frames per run")
     ap.add_argument("--tiny", type=int, default=200, help="tiny frames for the overhead")
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="runs of each; the best counts (the machine is shared)")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="runs of each; the best counts (the machine is shared)",
+    )
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="lichtspiel-bench-farm-"))
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
-          f"work in {root}")
-    print(f"machine scaling on pure CPU work (2 processes / twice 1): "
-          f"{100 * _machine_scaling():.1f} %")
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; work in {root}")
+    print(
+        f"machine scaling on pure CPU work (2 processes / twice 1): "
+        f"{100 * _machine_scaling():.1f} %"
+    )
 
     # --- per-task overhead --------------------------------------------------------
     tiny = _tiny_ribs(root / "tiny", args.tiny)
@@ -155,32 +164,44 @@ def main() -> None:
     p_wall = _with_pool(1, tiny, None)
     f_over = f_wall / len(tiny) - local
     p_over = p_wall / len(tiny) - local
-    print(f"\nper-task overhead, {len(tiny)} tiny 16x16 frames, 1 worker "
-          f"(in-process cost {1e3 * local:.1f} ms a frame):")
-    print(f"  farm   {1e3 * f_wall / len(tiny):6.1f} ms a frame -> overhead "
-          f"{1e3 * f_over:5.1f} ms (workers busy {1e3 * f_busy / len(tiny):.1f} ms a frame)")
+    print(
+        f"\nper-task overhead, {len(tiny)} tiny 16x16 frames, 1 worker "
+        f"(in-process cost {1e3 * local:.1f} ms a frame):"
+    )
+    print(
+        f"  farm   {1e3 * f_wall / len(tiny):6.1f} ms a frame -> overhead "
+        f"{1e3 * f_over:5.1f} ms (workers busy {1e3 * f_busy / len(tiny):.1f} ms a frame)"
+    )
     print(f"  Pool   {1e3 * p_wall / len(tiny):6.1f} ms a frame -> overhead {1e3 * p_over:5.1f} ms")
 
     # --- throughput on the demo movie -------------------------------------------------
     jobs = _demo_jobs(root / "demo", args.frames)
-    print(f"\ndemo movie, {len(jobs)} frames (of {jobs[0].config.output['frames']}): "
-          f"{[j.number for j in jobs]}")
+    print(
+        f"\ndemo movie, {len(jobs)} frames (of {jobs[0].config.output['frames']}): "
+        f"{[j.number for j in jobs]}"
+    )
     fpm: dict[tuple[str, int], float] = {}
     for rep in range(args.repeat):
         for n in (1, 2):
-            wall, busy = _with_farm(n, _into(jobs, root / f"farm{n}"), jobs[0],
-                                    root / f"farm{n}-{rep}.json")
+            wall, busy = _with_farm(
+                n, _into(jobs, root / f"farm{n}"), jobs[0], root / f"farm{n}-{rep}.json"
+            )
             rate = 60.0 * len(jobs) / wall
             fpm["farm", n] = max(fpm.get(("farm", n), 0.0), rate)
-            print(f"  farm  {n} worker(s): {wall:6.1f} s, {rate:5.1f} frames/minute "
-                  f"({busy / len(jobs):.2f} s a frame in the workers)")
+            print(
+                f"  farm  {n} worker(s): {wall:6.1f} s, {rate:5.1f} frames/minute "
+                f"({busy / len(jobs):.2f} s a frame in the workers)"
+            )
             wall = _with_pool(n, _into(jobs, root / f"pool{n}"), jobs[0])
             rate = 60.0 * len(jobs) / wall
             fpm["pool", n] = max(fpm.get(("pool", n), 0.0), rate)
             print(f"  Pool  {n} worker(s): {wall:6.1f} s, {rate:5.1f} frames/minute")
     if args.repeat > 1:
-        print(f"  best of {args.repeat}: " + ", ".join(
-            f"{k} {n}: {v:.1f}" for (k, n), v in sorted(fpm.items())) + " frames/minute")
+        print(
+            f"  best of {args.repeat}: "
+            + ", ".join(f"{k} {n}: {v:.1f}" for (k, n), v in sorted(fpm.items()))
+            + " frames/minute"
+        )
     same = all(_same(root / "farm1", root / d) for d in ("farm2", "pool1", "pool2"))
     print(f"  frames bit-identical across the four runs: {same}")
     print(f"\nload average at the end: {os.getloadavg()[0]:.1f}")
@@ -190,8 +211,11 @@ def main() -> None:
     print("farm / Pool frames per minute:")
     for n in (1, 2):
         print(f"  {n} worker(s): {fpm['farm', n] / fpm['pool', n]:.3f}")
-    print(f"per-task overhead farm / Pool: {f_over / p_over:.2f}" if p_over > 0 else
-          f"per-task overhead: farm {1e3 * f_over:.1f} ms, Pool {1e3 * p_over:.1f} ms")
+    print(
+        f"per-task overhead farm / Pool: {f_over / p_over:.2f}"
+        if p_over > 0
+        else f"per-task overhead: farm {1e3 * f_over:.1f} ms, Pool {1e3 * p_over:.1f} ms"
+    )
 
 
 if __name__ == "__main__":

@@ -142,8 +142,9 @@ def main() -> None:
             f"  lichtspiel parse (1 core) {t_rib:7.2f} s  {mb / t_rib:8.0f} MB/s  "
             f"{nreq / t_rib / 1e6:.1f} M requests/s"
         )
-        print(f"  (parse alone, without interpreter start: {t_inner:.2f} s, "
-              f"{mb / t_inner:.0f} MB/s)")
+        print(
+            f"  (parse alone, without interpreter start: {t_inner:.2f} s, {mb / t_inner:.0f} MB/s)"
+        )
         print(f"  ratio lichtspiel / I/O bound time: {t_rib / t_io:.2f}x")
         print(
             f"  peak RSS: {rss_big:.0f} MiB on {mb:.0f} MB, {rss_small:.0f} MiB on "

@@ -111,12 +111,16 @@ def main() -> None:
         for n in scales:
             dt, rss, st = lichtspiel(n, d)
             rows.append((n, dt, rss))
-            print(f"  {n:7d} stars: {dt:7.2f} s wall (render {st['seconds']:.2f} s), peak RSS "
-                  f"{rss:6.0f} MiB, {int(st['micropolygons'])} micropolygons, "
-                  f"{int(st['visible_points'])} visible points")
+            print(
+                f"  {n:7d} stars: {dt:7.2f} s wall (render {st['seconds']:.2f} s), peak RSS "
+                f"{rss:6.0f} MiB, {int(st['micropolygons'])} micropolygons, "
+                f"{int(st['visible_points'])} visible points"
+            )
         for (n0, t0, m0), (n1, t1, m1) in itertools.pairwise(rows):
-            print(f"  {n0} -> {n1} stars: time x{t1 / t0:.1f}, memory x{m1 / m0:.1f} "
-                  f"(linear would be x{n1 / n0:.0f})")
+            print(
+                f"  {n0} -> {n1} stars: time x{t1 / t0:.1f}, memory x{m1 / m0:.1f} "
+                f"(linear would be x{n1 / n0:.0f})"
+            )
         if args.no_mitsuba:
             return
         try:
@@ -126,12 +130,15 @@ def main() -> None:
             return
         variant, env = mitsuba_variant()
         here = str(Path(__file__).parent)
-        dt, rss, out = timed([sys.executable, "-c", MITSUBA, str(args.stars), variant, here],
-                             env=env)
+        dt, rss, out = timed(
+            [sys.executable, "-c", MITSUBA, str(args.stars), variant, here], env=env
+        )
         mi = json.loads(out)
         ours = rows[1][1]
-        print(f"Mitsuba 3 ({mi['variant']}), {args.stars} stars, 9 spp: {dt:.2f} s wall "
-              f"(render {mi['seconds']:.2f} s), peak RSS {rss:.0f} MiB")
+        print(
+            f"Mitsuba 3 ({mi['variant']}), {args.stars} stars, 9 spp: {dt:.2f} s wall "
+            f"(render {mi['seconds']:.2f} s), peak RSS {rss:.0f} MiB"
+        )
         print(f"ratio lichtspiel / Mitsuba wall time: {ours / dt:.2f}")
 
 

@@ -41,14 +41,19 @@ from lichtspiel import ri
 from lichtspiel.scene import Camera, FrameWriter, RenderSettings, StarLook, Stars
 
 #: The seed benchmark's view (bench/seedframe.py's Mitsuba camera).
-CAMERA = Camera(position=(0.0, 26.0, -15.0), look_at=(0.0, 0.0, 0.0), up=(0.0, 0.5, 0.866),
-                fov=40.0)
+CAMERA = Camera(
+    position=(0.0, 26.0, -15.0), look_at=(0.0, 0.0, 0.0), up=(0.0, 0.5, 0.866), fov=40.0
+)
 
 
 def _stars(n: int) -> Stars:
     pos, rad, col = seedscene.star_cloud(n)
-    return Stars(positions=pos.astype(np.float64), radii=rad, colors=col,
-                 ids=np.arange(1, n + 1, dtype=np.uint64))
+    return Stars(
+        positions=pos.astype(np.float64),
+        radii=rad,
+        colors=col,
+        ids=np.arange(1, n + 1, dtype=np.uint64),
+    )
 
 
 def one_lichtspiel(n: int, d: Path) -> dict[str, float]:
@@ -67,8 +72,14 @@ def one_lichtspiel(n: int, d: Path) -> dict[str, float]:
     if result.errors:
         raise SystemExit(f"lichtspiel reported errors: {result.errors[:3]}")
     st = result.frames[0].stats
-    return {"rib": t1 - t0, "render": t2 - t1, "total": t2 - t0, "cpu": cpu,
-            "micropolygons": st["micropolygons"], "visible_points": st["visible_points"]}
+    return {
+        "rib": t1 - t0,
+        "render": t2 - t1,
+        "total": t2 - t0,
+        "cpu": cpu,
+        "micropolygons": st["micropolygons"],
+        "visible_points": st["visible_points"],
+    }
 
 
 def one_sphviewer(n: int) -> dict[str, float]:
@@ -81,21 +92,28 @@ def one_sphviewer(n: int) -> dict[str, float]:
     t1 = time.perf_counter()
     scene = sphviewer.Scene(p)
     # Distance 30, tilted 60 degrees: the lichtspiel camera's view.
-    scene.update_camera(x=0, y=0, z=0, r=30, t=60, p=0, roll=0, zoom=1, xsize=768,
-                        ysize=768, extent=None)
+    scene.update_camera(
+        x=0, y=0, z=0, r=30, t=60, p=0, roll=0, zoom=1, xsize=768, ysize=768, extent=None
+    )
     img = sphviewer.Render(scene).get_image()
     t2 = time.perf_counter()
     assert img.shape == (768, 768)
-    return {"smoothing": t1 - t0, "render": t2 - t1, "total": t2 - t0,
-            "cpu": time.process_time() - c0}
+    return {
+        "smoothing": t1 - t0,
+        "render": t2 - t1,
+        "total": t2 - t0,
+        "cpu": time.process_time() - c0,
+    }
 
 
 def rib_speed(n: int, d: Path) -> dict[str, float]:
     rng = np.random.default_rng(2)
-    stars = Stars(positions=rng.normal(0, 4, (n, 3)),
-                  radii=rng.uniform(0.01, 0.03, n).astype(np.float32),
-                  colors=rng.uniform(0.5, 1, (n, 3)).astype(np.float32),
-                  ids=np.arange(1, n + 1, dtype=np.uint64))
+    stars = Stars(
+        positions=rng.normal(0, 4, (n, 3)),
+        radii=rng.uniform(0.01, 0.03, n).astype(np.float32),
+        colors=rng.uniform(0.5, 1, (n, 3)).astype(np.float32),
+        ids=np.arange(1, n + 1, dtype=np.uint64),
+    )
     cam = Camera(position=(0.0, -40.0, 20.0), look_at=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0))
     out: dict[str, float] = {}
     for name, lod in (("spheres", 0.0), ("lod", 0.5)):
@@ -143,19 +161,32 @@ def main() -> None:
                 res = rib_speed(args.rib_stars, Path(tmp))
         print(json.dumps(res))
         return
-    me = [sys.executable, __file__, "--stars", str(args.stars), "--rib-stars",
-          str(args.rib_stars), "--one"]
-    print(f"seed frame: {args.stars} stars, 3 spheres each with the seed shaders, 768x768, "
-          f"3x3 samples, {os.cpu_count()} cores")
+    me = [
+        sys.executable,
+        __file__,
+        "--stars",
+        str(args.stars),
+        "--rib-stars",
+        str(args.rib_stars),
+        "--one",
+    ]
+    print(
+        f"seed frame: {args.stars} stars, 3 spheres each with the seed shaders, 768x768, "
+        f"3x3 samples, {os.cpu_count()} cores"
+    )
     wall, rss, out = timed([*me, "lichtspiel"])
     ls = json.loads(out)
-    print(f"  lichtspiel: {wall:.2f} s wall ({ls['total']:.2f} s in process: RIB "
-          f"{ls['rib']:.3f} s, render {ls['render']:.2f} s), peak RSS {rss:.0f} MiB, "
-          f"{int(ls['micropolygons'])} micropolygons, {int(ls['visible_points'])} visible points")
+    print(
+        f"  lichtspiel: {wall:.2f} s wall ({ls['total']:.2f} s in process: RIB "
+        f"{ls['rib']:.3f} s, render {ls['render']:.2f} s), peak RSS {rss:.0f} MiB, "
+        f"{int(ls['micropolygons'])} micropolygons, {int(ls['visible_points'])} visible points"
+    )
     # CPU seconds do not grow when other processes share the cores.
-    print(f"    CPU {ls['cpu']:.1f} s (all threads); on {os.cpu_count()} idle cores about "
-          f"{ls['cpu'] / (os.cpu_count() or 1):.1f} s wall; load average now "
-          f"{os.getloadavg()[0]:.1f}")
+    print(
+        f"    CPU {ls['cpu']:.1f} s (all threads); on {os.cpu_count()} idle cores about "
+        f"{ls['cpu'] / (os.cpu_count() or 1):.1f} s wall; load average now "
+        f"{os.getloadavg()[0]:.1f}"
+    )
     try:
         import sphviewer  # noqa: F401
     except ImportError:
@@ -163,21 +194,29 @@ def main() -> None:
     else:
         pwall, prss, pout = timed([*me, "sphviewer"])
         ps = json.loads(pout)
-        print(f"  py-sphviewer: {pwall:.2f} s wall ({ps['total']:.2f} s in process: smoothing "
-              f"lengths {ps['smoothing']:.2f} s, render {ps['render']:.2f} s), peak RSS "
-              f"{prss:.0f} MiB")
-        print(f"  ratio lichtspiel / py-sphviewer: wall {wall / pwall:.1f}, "
-              f"in process {ls['total'] / ps['total']:.1f}, CPU {ls['cpu'] / ps['cpu']:.1f} "
-              "(py-sphviewer splats density; lichtspiel shades 42000 spheres)")
+        print(
+            f"  py-sphviewer: {pwall:.2f} s wall ({ps['total']:.2f} s in process: smoothing "
+            f"lengths {ps['smoothing']:.2f} s, render {ps['render']:.2f} s), peak RSS "
+            f"{prss:.0f} MiB"
+        )
+        print(
+            f"  ratio lichtspiel / py-sphviewer: wall {wall / pwall:.1f}, "
+            f"in process {ls['total'] / ps['total']:.1f}, CPU {ls['cpu'] / ps['cpu']:.1f} "
+            "(py-sphviewer splats density; lichtspiel shades 42000 spheres)"
+        )
     _, _, rout = timed([*me, "rib"])
     rs = json.loads(rout)
     n = args.rib_stars
-    print(f"RIB for {n} stars: all spheres {rs['spheres_seconds']:.2f} s wall, "
-          f"{rs['spheres_cpu']:.2f} s CPU ({rs['spheres_mib']:.0f} MiB); with level of detail "
-          f"{rs['lod_seconds']:.2f} s wall, {rs['lod_cpu']:.2f} s CPU ({rs['lod_mib']:.0f} MiB, "
-          f"{int(rs['lod_as_points'])} stars as points)")
-    print(f"  one RI call per request instead: {rs['ri_calls_seconds']:.1f} s (scaled from "
-          f"20000 stars); ratio {rs['ri_calls_seconds'] / rs['spheres_seconds']:.0f}x")
+    print(
+        f"RIB for {n} stars: all spheres {rs['spheres_seconds']:.2f} s wall, "
+        f"{rs['spheres_cpu']:.2f} s CPU ({rs['spheres_mib']:.0f} MiB); with level of detail "
+        f"{rs['lod_seconds']:.2f} s wall, {rs['lod_cpu']:.2f} s CPU ({rs['lod_mib']:.0f} MiB, "
+        f"{int(rs['lod_as_points'])} stars as points)"
+    )
+    print(
+        f"  one RI call per request instead: {rs['ri_calls_seconds']:.1f} s (scaled from "
+        f"20000 stars); ratio {rs['ri_calls_seconds'] / rs['spheres_seconds']:.0f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -80,6 +80,7 @@ def pynbody_reader() -> Callable[[Path], None] | None:
             f = pynbody.load(str(path))
             for key in ("pos", "vel", "iord", "mass"):
                 np.asarray(f[key])
+
     return read
 
 
@@ -101,6 +102,7 @@ def gadget_floor(path: Path, order: str, fmt: int) -> Callable[[], None]:
         np.fromfile(path, order + "u4", count=n, offset=off_id)
         if n_mass:
             np.fromfile(path, order + "f4", count=n_mass, offset=off_mass)
+
     return read
 
 
@@ -114,6 +116,7 @@ def hdf5_floor(path: Path) -> Callable[[], None]:
                 for name in ("Coordinates", "Velocities", "ParticleIDs", "Masses"):
                     if name in g:
                         g[name][...]
+
     return read
 
 
@@ -123,20 +126,31 @@ def generated(n: int) -> Snapshot:
     n_disc = n // 4
     fam = np.repeat(np.array([1, 2], np.uint8), [n - n_disc, n_disc])
     mass = np.where(fam == 1, 1e-3, rng.uniform(1e-4, 3e-4, n))
-    return Snapshot(positions=rng.normal(0, 50, (n, 3)).astype(np.float32) * u.kpc,
-                    velocities=rng.normal(0, 100, (n, 3)).astype(np.float32) * u.km / u.s,
-                    masses=mass * GADGET_UNITS.mass, ids=np.arange(1, n + 1, dtype=np.uint64),
-                    family=fam, time=0.5 * GADGET_UNITS.time)
+    return Snapshot(
+        positions=rng.normal(0, 50, (n, 3)).astype(np.float32) * u.kpc,
+        velocities=rng.normal(0, 100, (n, 3)).astype(np.float32) * u.km / u.s,
+        masses=mass * GADGET_UNITS.mass,
+        ids=np.arange(1, n + 1, dtype=np.uint64),
+        family=fam,
+        time=0.5 * GADGET_UNITS.time,
+    )
 
 
-def row(name: str, path: Path, floor: Callable[[], None], repeat: int,
-        peer: Callable[[Path], None] | None) -> None:
+def row(
+    name: str,
+    path: Path,
+    floor: Callable[[], None],
+    repeat: int,
+    peer: Callable[[Path], None] | None,
+) -> None:
     mb = path.stat().st_size / 2**20
     t_ours = best(lambda: ours(path), repeat)
     t_floor = best(floor, repeat)
     t_peer = best(lambda: peer(path), repeat) if peer is not None else float("nan")
-    print(f"{name:<28} {mb:8.1f} {t_ours:9.4f} {mb / t_ours:8.0f} {t_peer:9.4f} "
-          f"{t_floor:9.4f} {t_ours / t_peer:8.2f} {t_ours / t_floor:8.2f}")
+    print(
+        f"{name:<28} {mb:8.1f} {t_ours:9.4f} {mb / t_ours:8.0f} {t_peer:9.4f} "
+        f"{t_floor:9.4f} {t_ours / t_peer:8.2f} {t_ours / t_floor:8.2f}"
+    )
 
 
 def main() -> None:
@@ -147,18 +161,26 @@ def main() -> None:
     peer = pynbody_reader()
     if peer is None:
         print("pynbody not installed: peer column is nan (pip install pynbody)")
-    print(f"{'file':<28} {'MB':>8} {'ours s':>9} {'MB/s':>8} {'pynbody':>9} {'floor s':>9} "
-          f"{'/pynbody':>8} {'/floor':>8}")
+    print(
+        f"{'file':<28} {'MB':>8} {'ours s':>9} {'MB/s':>8} {'pynbody':>9} {'floor s':>9} "
+        f"{'/pynbody':>8} {'/floor':>8}"
+    )
     if GALAXY.exists():
-        row("galaxy_littleendian (G1)", GALAXY, gadget_floor(GALAXY, "<", 1),
-            max(args.repeat, 20), peer)
+        row(
+            "galaxy_littleendian (G1)",
+            GALAXY,
+            gadget_floor(GALAXY, "<", 1),
+            max(args.repeat, 20),
+            peer,
+        )
     with tempfile.TemporaryDirectory() as tmp:
         n = int(args.n)
         snap = generated(n)
         for order, tag in (("<", "LE"), (">", "BE")):
             (path,) = write_gadget(Path(tmp, f"gen_{tag}.g2"), snap, fmt=2, byte_order=order)
-            row(f"generated {n:.0e} G2 {tag}", path, gadget_floor(path, order, 2),
-                args.repeat, peer)
+            row(
+                f"generated {n:.0e} G2 {tag}", path, gadget_floor(path, order, 2), args.repeat, peer
+            )
         path = write_hdf5(Path(tmp, "gen.hdf5"), snap)
         row(f"generated {n:.0e} HDF5", path, hdf5_floor(path), args.repeat, peer)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-GOOD = b'WorldBegin\nAttributeBegin\nSphere 1 -1 1 360\nAttributeEnd\nWorldEnd\n'
+GOOD = b"WorldBegin\nAttributeBegin\nSphere 1 -1 1 360\nAttributeEnd\nWorldEnd\n"
 BAD = b'WorldBegin\nSphere 1 -1 "x" 360\nSphere 1 -1 1 360\nFoo\nWorldEnd\n'
 
 
@@ -29,8 +29,9 @@ def test_help_and_version() -> None:
 
 
 def test_module_entry_point() -> None:
-    r = subprocess.run([sys.executable, "-m", "lichtspiel", "--help"], capture_output=True,
-                       text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "lichtspiel", "--help"], capture_output=True, text=True, check=False
+    )
     assert r.returncode == 0
     assert "Usage:" in r.stdout
 

@@ -72,9 +72,18 @@ def _serial(ribs: list[Path], folder: Path, monkeypatch) -> dict[str, bytes]:
 
 
 def _jobs(ribs: list[Path], cwd: Path, start: int = 1) -> list[farm.RibJob]:
-    return [farm.RibJob(os.fspath(p), i, farm.rib_stamp(os.fspath(p)), os.fspath(p),
-                        os.fspath(cwd), threads=1, label=p.name)
-            for i, p in enumerate(ribs, start=start)]
+    return [
+        farm.RibJob(
+            os.fspath(p),
+            i,
+            farm.rib_stamp(os.fspath(p)),
+            os.fspath(p),
+            os.fspath(cwd),
+            threads=1,
+            label=p.name,
+        )
+        for i, p in enumerate(ribs, start=start)
+    ]
 
 
 def _frames(folder: Path) -> dict[str, bytes]:
@@ -122,8 +131,9 @@ def test_two_workers_match_a_serial_render(client, tmp_path, monkeypatch):
     # A second run has nothing to do; --force renders everything again.
     again = farm.render_jobs(client, _jobs(ribs, out), farm.Manifest.load(out / "m.json"))
     assert (len(again.rendered), len(again.kept)) == (0, 8)
-    forced = farm.render_jobs(client, _jobs(ribs, out), farm.Manifest.load(out / "m.json"),
-                              force=True)
+    forced = farm.render_jobs(
+        client, _jobs(ribs, out), farm.Manifest.load(out / "m.json"), force=True
+    )
     assert len(forced.rendered) == 8
     assert _frames(out) == ref
 
@@ -158,9 +168,13 @@ def test_a_killed_worker_loses_no_frame(client, tmp_path, monkeypatch):
             killed.append(pid)
 
     lost: list[tuple[str, list[int]]] = []
-    report = farm.render_jobs(client, _jobs(ribs, out), farm.Manifest.load(out / "m.json"),
-                              on_frame=kill_a_busy_worker,
-                              on_lost=lambda w, frames: lost.append((w, frames)))
+    report = farm.render_jobs(
+        client,
+        _jobs(ribs, out),
+        farm.Manifest.load(out / "m.json"),
+        on_frame=kill_a_busy_worker,
+        on_lost=lambda w, frames: lost.append((w, frames)),
+    )
     assert killed, "no worker was busy to kill"
     assert len(lost) == 1
     assert lost[0][1], "the killed worker had no frame in work"
@@ -192,13 +206,16 @@ def test_rerun_renders_only_missing_and_damaged_frames(client, tmp_path, monkeyp
 def test_a_corrupt_frame_fails_alone(client, tmp_path, monkeypatch):
     ribs = _ribs(tmp_path / "rib", 5)
     ref = _serial(ribs, tmp_path / "serial", monkeypatch)
-    ribs[2].write_bytes(b'Format 64 64 1 Display "frame_00003.png" "png" "rgba"\n'
-                        b"WorldBegin Sphere 1 -1 \x9c\x01 garbage ]]] WorldEnd\n")
+    ribs[2].write_bytes(
+        b'Format 64 64 1 Display "frame_00003.png" "png" "rgba"\n'
+        b"WorldBegin Sphere 1 -1 \x9c\x01 garbage ]]] WorldEnd\n"
+    )
     ribs[3].unlink()
     out = tmp_path / "farm"
     out.mkdir()
-    gone = farm.RibJob(os.fspath(ribs[3]), 4, "gone", os.fspath(ribs[3]), os.fspath(out),
-                       label=ribs[3].name)
+    gone = farm.RibJob(
+        os.fspath(ribs[3]), 4, "gone", os.fspath(ribs[3]), os.fspath(out), label=ribs[3].name
+    )
     jobs = [*_jobs(ribs[:3], out), gone, *_jobs(ribs[4:], out, start=5)]
     report = farm.render_jobs(client, jobs, farm.Manifest.load(out / "m.json"))
     failed = {f.number: f.message for f in report.failed}
@@ -220,10 +237,10 @@ def test_an_unexpected_error_is_retried_then_reported(client, tmp_path):
     good, bad = _jobs(ribs, tmp_path)
     # A crop of two numbers is a caller's mistake, not the RIB's: the
     # renderer raises, the farm tries again, then reports it.
-    bad = farm.RibJob(bad.key, bad.number, bad.stamp, bad.rib, bad.cwd, crop=(0.0, 1.0),
-                      label=bad.label)
-    report = farm.render_jobs(client, [good, bad], farm.Manifest(tmp_path / "m.json"),
-                              retries=1)
+    bad = farm.RibJob(
+        bad.key, bad.number, bad.stamp, bad.rib, bad.cwd, crop=(0.0, 1.0), label=bad.label
+    )
+    report = farm.render_jobs(client, [good, bad], farm.Manifest(tmp_path / "m.json"), retries=1)
     assert [o.number for o in report.rendered] == [1]
     (f,) = report.failed
     assert f.number == 2
@@ -235,8 +252,9 @@ def test_render_cluster_command_reports_failures_without_traceback(tmp_path, mon
     ribs = _ribs(tmp_path, 3)
     ribs[1].write_text('Format 64 64 1 Display "frame_00002.png" "png" "rgba" Spher 1\n')
     monkeypatch.chdir(tmp_path)
-    r = CliRunner().invoke(cli, ["render", *map(str, ribs), "--cluster", "local:2",
-                                 "--threads", "1"])
+    r = CliRunner().invoke(
+        cli, ["render", *map(str, ribs), "--cluster", "local:2", "--threads", "1"]
+    )
     assert r.exit_code == 1, r.output
     assert "Traceback" not in r.output
     assert re.search(r"frame 2 .*f_00002\.rib: error: .*Spher", r.output)
@@ -254,9 +272,14 @@ def test_a_movie_on_two_workers_matches_its_serial_render(client, tmp_path):
     from lichtspiel.movie_cli import build_movie, parse_config
 
     def config(folder: Path):
-        return parse_config({"input": {"stars": 300, "snapshots_count": 3},
-                             "output": {"directory": os.fspath(folder), "frames": 4},
-                             "render": {"resolution": [64, 48], "samples": [1, 1]}}, "t")
+        return parse_config(
+            {
+                "input": {"stars": 300, "snapshots_count": 3},
+                "output": {"directory": os.fspath(folder), "frames": 4},
+                "render": {"resolution": [64, 48], "samples": [1, 1]},
+            },
+            "t",
+        )
 
     build_movie(config(tmp_path / "serial"), lambda s: None).render_frames()
     cfg = config(tmp_path / "farm")
@@ -271,9 +294,11 @@ def test_a_movie_on_two_workers_matches_its_serial_render(client, tmp_path):
 
 def test_movie_command_on_a_cluster_makes_the_video(tmp_path, monkeypatch):
     cfg = tmp_path / "m.toml"
-    cfg.write_text('[input]\nstars = 300\nsnapshots_count = 3\n'
-                   '[output]\ndirectory = "out"\nframes = 3\n'
-                   '[render]\nresolution = [64, 48]\nsamples = [1, 1]\n')
+    cfg.write_text(
+        "[input]\nstars = 300\nsnapshots_count = 3\n"
+        '[output]\ndirectory = "out"\nframes = 3\n'
+        "[render]\nresolution = [64, 48]\nsamples = [1, 1]\n"
+    )
     monkeypatch.chdir(tmp_path)
     r = CliRunner().invoke(cli, ["movie", str(cfg), "--cluster", "local:2"])
     assert r.exit_code == 0, r.output
@@ -284,11 +309,18 @@ def test_movie_command_on_a_cluster_makes_the_video(tmp_path, monkeypatch):
 
 
 def _cli(args: list[str], cwd: Path) -> subprocess.Popen[str]:
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [os.fspath(PYTHON_DIR), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.Popen([sys.executable, "-m", "lichtspiel", "render", *args],
-                            cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join([os.fspath(PYTHON_DIR), os.environ.get("PYTHONPATH", "")]),
+    )
+    return subprocess.Popen(
+        [sys.executable, "-m", "lichtspiel", "render", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _manifest_count(path: Path) -> int:
@@ -339,8 +371,9 @@ def test_interrupted_run_resumes_with_only_the_missing_frames(tmp_path, monkeypa
 def _slurm_up() -> bool:
     if shutil.which("sbatch") is None or shutil.which("sinfo") is None:
         return False
-    r = subprocess.run(["sinfo", "-h", "-o", "%a"], capture_output=True, text=True, timeout=30,
-                       check=False)
+    r = subprocess.run(
+        ["sinfo", "-h", "-o", "%a"], capture_output=True, text=True, timeout=30, check=False
+    )
     return r.returncode == 0 and "up" in r.stdout
 
 
@@ -355,8 +388,13 @@ def test_slurm_jobs_render_like_a_serial_render(tmp_path, monkeypatch):
     ref = _serial(ribs, tmp_path / "serial", monkeypatch)
     out = tmp_path / "farm"
     out.mkdir()
-    settings = {"cores": 1, "memory": "1GB", "walltime": "00:05:00", "interface": "lo",
-                "log_directory": os.fspath(tmp_path / "logs")}
+    settings = {
+        "cores": 1,
+        "memory": "1GB",
+        "walltime": "00:05:00",
+        "interface": "lo",
+        "log_directory": os.fspath(tmp_path / "logs"),
+    }
     with farm.open_cluster("slurm:1", settings=settings) as c:
         c.wait_for_workers(1, timeout=120)
         report = farm.render_jobs(c, _jobs(ribs, out), farm.Manifest.load(out / "m.json"))

@@ -16,8 +16,7 @@ TIMES = np.array([0.0, 0.7, 1.1, 2.0, 3.4])  # deliberately uneven
 def cubic(t):
     """A cubic trajectory per particle and its derivative (positions (N, 3))."""
     c = np.random.default_rng(2).normal(size=(4, 20, 3))
-    return (c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3,
-            c[1] + 2 * c[2] * t + 3 * c[3] * t**2)
+    return (c[0] + c[1] * t + c[2] * t**2 + c[3] * t**3, c[1] + 2 * c[2] * t + 3 * c[3] * t**2)
 
 
 def make(velocities: bool, permute: bool = False) -> tuple[Motion, list, list]:
@@ -106,12 +105,17 @@ def test_id_reordering_gives_the_same_motion():
 
 def test_appearing_and_disappearing_particles_fade():
     times = [0.0, 1.0, 2.0]
-    pos = [np.array([[0.0, 0, 0], [5.0, 0, 0]]),  # ids 1, 2
-           np.array([[1.0, 0, 0], [9.0, 0, 0]]),  # ids 1, 3
-           np.array([[2.0, 0, 0], [9.0, 1, 0]])]  # ids 1, 3
+    pos = [
+        np.array([[0.0, 0, 0], [5.0, 0, 0]]),  # ids 1, 2
+        np.array([[1.0, 0, 0], [9.0, 0, 0]]),  # ids 1, 3
+        np.array([[2.0, 0, 0], [9.0, 1, 0]]),
+    ]  # ids 1, 3
     ids = [np.array([1, 2]), np.array([1, 3]), np.array([1, 3])]
-    vel = [np.array([[1.0, 0, 0], [2.0, 0, 0]]), np.array([[1.0, 0, 0], [0, 1.0, 0]]),
-           np.array([[1.0, 0, 0], [0, 1.0, 0]])]
+    vel = [
+        np.array([[1.0, 0, 0], [2.0, 0, 0]]),
+        np.array([[1.0, 0, 0], [0, 1.0, 0]]),
+        np.array([[1.0, 0, 0], [0, 1.0, 0]]),
+    ]
     m = Motion(times, pos, ids, velocities=vel)
     f = m.at(0.5)
     assert f.ids.tolist() == [1, 2, 3]
@@ -132,8 +136,7 @@ def test_appearing_and_disappearing_particles_fade():
 def test_periodic_box_takes_the_short_way_across():
     box = np.array([1.0, 1.0, 1.0])
     times = [0.0, 1.0, 2.0]
-    pos = [np.array([[0.95, 0.5, 0.5]]), np.array([[0.05, 0.5, 0.5]]),
-           np.array([[0.15, 0.5, 0.5]])]
+    pos = [np.array([[0.95, 0.5, 0.5]]), np.array([[0.05, 0.5, 0.5]]), np.array([[0.15, 0.5, 0.5]])]
     for vel in (None, [np.array([[0.1, 0, 0]])] * 3):
         m = Motion(times, pos, [np.array([4])] * 3, velocities=vel, box_size=box)
         mid = m.at(0.5).positions[0, 0]
@@ -155,9 +158,15 @@ def test_from_snapshots_converts_velocity_units():
     def snap(t):
         x = a + b * t**3 / 100
         v = 3 * b * t**2 / 100 / kms_in_kpc_per_myr
-        return Snapshot(positions=x * u.kpc, velocities=v * u.km / u.s, masses=None,
-                        ids=np.array([1], np.uint64), family=np.array([2], np.uint8),
-                        time=t * u.Myr, units=GADGET_UNITS)
+        return Snapshot(
+            positions=x * u.kpc,
+            velocities=v * u.km / u.s,
+            masses=None,
+            ids=np.array([1], np.uint64),
+            family=np.array([2], np.uint8),
+            time=t * u.Myr,
+            units=GADGET_UNITS,
+        )
 
     m = Motion.from_snapshots([snap(0.0), snap(10.0), snap(20.0)])
     np.testing.assert_allclose(m.at(13.0).positions, a + b * 13.0**3 / 100, rtol=1e-12)

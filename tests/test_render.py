@@ -128,8 +128,12 @@ def test_ctrl_c_stops_a_render_cleanly(tmp_path: Path) -> None:
         r.TransformEnd()
     r.WorldEnd()
     r.End()
-    proc = subprocess.Popen([sys.executable, "-m", "lichtspiel", "render", str(rib)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lichtspiel", "render", str(rib)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(3.0)
     assert proc.poll() is None, "the render finished before it could be interrupted"
     proc.send_signal(signal.SIGINT)

@@ -45,8 +45,18 @@ def test_parse_values(scene: Path) -> None:
     assert errors == []
     names = [r.name for r in reqs]
     assert names == [
-        "ArchiveRecord", "version", "Format", "Display", "WorldBegin", "AttributeBegin",
-        "Color", "Surface", "Sphere", "AttributeEnd", "PointsPolygons", "WorldEnd",
+        "ArchiveRecord",
+        "version",
+        "Format",
+        "Display",
+        "WorldBegin",
+        "AttributeBegin",
+        "Color",
+        "Surface",
+        "Sphere",
+        "AttributeEnd",
+        "PointsPolygons",
+        "WorldEnd",
     ]
     surface = reqs[7]
     assert surface.args == ["plastic"]
@@ -68,7 +78,7 @@ def test_check_counts_and_messages(tmp_path: Path) -> None:
     assert result.errors == [
         f"{p}:2:1: error: Sphere: argument 'zmax': expected a number, found string \"x\"",
         f"{p}:3:1: error: unknown request 'Spher'",
-        f"{p}:4:1: error: Polygon: parameter \"P\": 8 values is not a multiple of 3, "
+        f'{p}:4:1: error: Polygon: parameter "P": 8 values is not a multiple of 3, '
         "the size of one element",
     ]
     # Reading goes on after each error: WorldBegin, Polygon (without P),
@@ -91,8 +101,9 @@ def test_progress_called(scene: Path) -> None:
     assert calls[-1] == (size, size)
 
 
-@pytest.mark.parametrize(("binary", "gz"), [(False, False), (True, False), (False, True),
-                                            (True, True)])
+@pytest.mark.parametrize(
+    ("binary", "gz"), [(False, False), (True, False), (False, True), (True, True)]
+)
 def test_cat_round_trip(scene: Path, tmp_path: Path, binary: bool, gz: bool) -> None:
     out = tmp_path / "out.rib"
     result = rib.cat(scene, out, binary=binary, gzip=gz)
@@ -120,7 +131,7 @@ def test_cat_is_indented(scene: Path, tmp_path: Path) -> None:
     out = tmp_path / "out.rib"
     rib.cat(scene, out)
     lines = out.read_text().splitlines()
-    assert "    Sphere 1 -1 1 360 \"constant color Cs\" [1 0 0]" in lines
+    assert '    Sphere 1 -1 1 360 "constant color Cs" [1 0 0]' in lines
     assert "  AttributeBegin" in lines
     assert "WorldEnd" in lines
 
@@ -149,7 +160,18 @@ def test_missing_file_is_oserror(tmp_path: Path) -> None:
 
 def test_request_names_cover_the_binding() -> None:
     names = set(rib.request_names())
-    for n in ["WorldBegin", "Sphere", "PointsGeneralPolygons", "NuPatch", "MakeCubeFaceEnvironment",
-              "ReadArchive", "ArchiveBegin", "MotionBegin", "ErrorHandler", "version", "Declare"]:
+    for n in [
+        "WorldBegin",
+        "Sphere",
+        "PointsGeneralPolygons",
+        "NuPatch",
+        "MakeCubeFaceEnvironment",
+        "ReadArchive",
+        "ArchiveBegin",
+        "MotionBegin",
+        "ErrorHandler",
+        "version",
+        "Declare",
+    ]:
         assert n in names
     assert "ArchiveRecord" not in names

@@ -34,10 +34,18 @@ def test_template_reads_back_as_the_ri_calls(tmp_path):
     p = rng.normal(size=(5, 3)).astype(np.float32)
     s = rng.uniform(0.1, 1, 5).astype(np.float32)
     c = rng.uniform(size=(5, 3)).astype(np.float32)
-    t = RequestTemplate([("AttributeBegin", ()), ("Translate", (Num("x"), Num("y"), Num("z"))),
-                         ("Scale", (Num("s"), Num("s"), Num("s"))), ("Color", (Floats("c", 3),)),
-                         ("ObjectInstance", (300,)), ("Opacity", ([0.5, 0.5, 0.5],)),
-                         ("ShadingRate", (2.0,)), ("AttributeEnd", ())])
+    t = RequestTemplate(
+        [
+            ("AttributeBegin", ()),
+            ("Translate", (Num("x"), Num("y"), Num("z"))),
+            ("Scale", (Num("s"), Num("s"), Num("s"))),
+            ("Color", (Floats("c", 3),)),
+            ("ObjectInstance", (300,)),
+            ("Opacity", ([0.5, 0.5, 0.5],)),
+            ("ShadingRate", (2.0,)),
+            ("AttributeEnd", ()),
+        ]
+    )
     ours = t.encode(5, x=p[:, 0], y=p[:, 1], z=p[:, 2], s=s, c=c)
     path = tmp_path / "w.rib"
     with ri.Ri().begin(path, binary=True) as r:
@@ -109,8 +117,11 @@ def test_orbit_without_a_centre_circles_the_centre_of_mass():
 
 
 def test_keyframes_pass_through_their_keys_smoothly():
-    views = [Camera(position=(0, -10, 0)), Camera(position=(10, -10, 5)),
-             Camera(position=(0, -20, 10), fov=20)]
+    views = [
+        Camera(position=(0, -10, 0)),
+        Camera(position=(10, -10, 5)),
+        Camera(position=(0, -20, 10), fov=20),
+    ]
     k = Keyframes(times=[0, 0.4, 1], views=views)
     for t, v in zip([0, 0.4, 1], views, strict=True):
         np.testing.assert_allclose(k.camera(t).position, v.position, atol=1e-12)
@@ -162,8 +173,9 @@ def test_look_colours_by_family_and_hides_black_holes():
     assert 5 not in stars.ids
     assert len(stars.black_holes) == 0
     assert not np.allclose(stars.colors[0], stars.colors[1])
-    drawn = StarLook(draw_black_holes=True).stars(np.arange(n, dtype=np.uint64), pos,
-                                                  np.ones(n), attrs)
+    drawn = StarLook(draw_black_holes=True).stars(
+        np.arange(n, dtype=np.uint64), pos, np.ones(n), attrs
+    )
     np.testing.assert_allclose(drawn.black_holes, pos[5:])
 
 
@@ -197,9 +209,12 @@ def test_look_rejects_bad_values():
 def _stars(pos, radius=0.3, color=(1.0, 0.9, 0.7)):
     pos = np.asarray(pos, float)
     n = len(pos)
-    return Stars(positions=pos, radii=np.full(n, radius, np.float32),
-                 colors=np.tile(np.asarray(color, np.float32), (n, 1)),
-                 ids=np.arange(1, n + 1, dtype=np.uint64))
+    return Stars(
+        positions=pos,
+        radii=np.full(n, radius, np.float32),
+        colors=np.tile(np.asarray(color, np.float32), (n, 1)),
+        ids=np.arange(1, n + 1, dtype=np.uint64),
+    )
 
 
 CAM = Camera(position=(2, -30, 12), look_at=(0, 0, 0), up=(0, 0, 1), fov=35)
@@ -225,12 +240,12 @@ def test_bright_pixels_are_where_the_camera_projects_the_stars(tmp_path, lod):
     for x, y in xy:
         # The brightest pixel near the projection is within a pixel of it.
         ix, iy = int(x), int(y)
-        win = lum[iy - 3:iy + 4, ix - 3:ix + 4]
+        win = lum[iy - 3 : iy + 4, ix - 3 : ix + 4]
         by, bx = np.unravel_index(np.argmax(win), win.shape)
         assert abs(ix - 3 + bx + 0.5 - x) <= 1.5
         assert abs(iy - 3 + by + 0.5 - y) <= 1.5
         assert win.max() > 0.2
-        hit[iy - 4:iy + 5, ix - 4:ix + 5] = True
+        hit[iy - 4 : iy + 5, ix - 4 : ix + 5] = True
     # Everything away from the stars stays black.
     assert lum[~hit].max() < 0.02
 
@@ -242,10 +257,10 @@ def test_glow_spreads_faint_light_around_each_star(tmp_path):
     lum = rgba[..., :3].sum(axis=2)
     xy, _ = CAM.project(pos, (96, 80))
     x, y = xy[0].astype(int)
-    ring = lum[y, x + 4:x + 9]  # outside the star, inside its glow (8 r: about 12 px)
+    ring = lum[y, x + 4 : x + 9]  # outside the star, inside its glow (8 r: about 12 px)
     assert (ring > 0).all()
     assert ring.max() < 0.2 * lum[y, x]
-    assert lum[y, x + 16:].max() == 0
+    assert lum[y, x + 16 :].max() == 0
 
 
 def test_stars_outside_the_view_are_left_out(tmp_path):
@@ -265,12 +280,22 @@ def test_camera_inside_a_star_is_an_error(tmp_path):
 
 def test_portable_rib_uses_standard_requests_only(tmp_path):
     pos = np.random.default_rng(1).normal(0, 3, (50, 3))
-    fw = FrameWriter(tmp_path, StarLook(lod_pixels=2.0, draw_black_holes=True),
-                     RenderSettings(resolution=(64, 64)), portable=True)
+    fw = FrameWriter(
+        tmp_path,
+        StarLook(lod_pixels=2.0, draw_black_holes=True),
+        RenderSettings(resolution=(64, 64)),
+        portable=True,
+    )
     st = _stars(pos, radius=0.05)
     radii = np.where(np.arange(50) % 2 == 0, 0.05, 1.0).astype(np.float32)
-    st = Stars(st.positions, radii, st.colors, st.ids, black_holes=np.zeros((1, 3)),
-               black_hole_radii=np.ones(1, np.float32) * 0.1)
+    st = Stars(
+        st.positions,
+        radii,
+        st.colors,
+        st.ids,
+        black_holes=np.zeros((1, 3)),
+        black_hole_radii=np.ones(1, np.float32) * 0.1,
+    )
     info = fw.write(tmp_path / "frame_00001.rib", st, CAM, "frame_00001.tif", driver="file")
     assert info.points > 0
     assert info.spheres > 0

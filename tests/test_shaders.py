@@ -13,15 +13,32 @@ from lichtspiel.errors import LichtspielError, ShaderError
 
 
 def _slc(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "lichtspiel", "slc", *args],
-                          capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "lichtspiel", "slc", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
 def test_every_shipped_shader_compiles(tmp_path: Path) -> None:
     names = shaders.shipped()
-    for required in ["constant", "matte", "metal", "shinymetal", "plastic", "paintedplastic",
-                     "ambientlight", "distantlight", "pointlight", "spotlight", "depthcue", "fog",
-                     "bumpy", "defaultsurface"]:
+    for required in [
+        "constant",
+        "matte",
+        "metal",
+        "shinymetal",
+        "plastic",
+        "paintedplastic",
+        "ambientlight",
+        "distantlight",
+        "pointlight",
+        "spotlight",
+        "depthcue",
+        "fog",
+        "bumpy",
+        "defaultsurface",
+    ]:
         assert required in names
     for name in names:
         p = tmp_path / f"{name}.sl"
@@ -32,12 +49,16 @@ def test_every_shipped_shader_compiles(tmp_path: Path) -> None:
 
 def test_compile_reports_parameters(tmp_path: Path) -> None:
     p = tmp_path / "k.sl"
-    p.write_text("surface k(float Kd = 1; varying color c = 0; output float o = 0;)"
-                 " { Ci = c * Kd; }")
+    p.write_text(
+        "surface k(float Kd = 1; varying color c = 0; output float o = 0;) { Ci = c * Kd; }"
+    )
     info = shaders.compile(p)
     assert info.kind == "surface"
     assert [(q.name, q.type, q.varying, q.output) for q in info.params] == [
-        ("Kd", "float", False, False), ("c", "color", True, False), ("o", "float", False, True)]
+        ("Kd", "float", False, False),
+        ("c", "color", True, False),
+        ("o", "float", False, True),
+    ]
 
 
 def test_errors_have_position_and_caret(tmp_path: Path) -> None:
@@ -92,11 +113,19 @@ def test_txmake_builds_levels(tmp_path: Path) -> None:
     render_file(str(rib))
     tex = tmp_path / "img.tex"
     assert shaders.txmake(png_path, tex) == 7
-    out = subprocess.run([sys.executable, "-m", "lichtspiel", "txmake", str(png_path), str(tex)],
-                         capture_output=True, text=True, check=False)
+    out = subprocess.run(
+        [sys.executable, "-m", "lichtspiel", "txmake", str(png_path), str(tex)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert out.returncode == 0
     assert "7 levels" in out.stdout
-    out = subprocess.run([sys.executable, "-m", "lichtspiel", "txmake", str(tmp_path / "no.png"),
-                          str(tex)], capture_output=True, text=True, check=False)
+    out = subprocess.run(
+        [sys.executable, "-m", "lichtspiel", "txmake", str(tmp_path / "no.png"), str(tex)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert out.returncode == 1
     assert "Traceback" not in out.stderr

@@ -58,8 +58,11 @@ def test_core_orbit_energy_is_conserved_without_friction(eccentricity):
         drift = np.abs(run.energy - run.energy[0]).max()
         assert drift / abs(run.energy[0]) < 1e-4
     # The check is not vacuous: a 10x coarser step drifts visibly more.
-    coarse = simulate(cores_only(MergerConfig(friction=False, eccentricity=eccentricity,
-                                              dt=10 * MergerConfig().dt)))
+    coarse = simulate(
+        cores_only(
+            MergerConfig(friction=False, eccentricity=eccentricity, dt=10 * MergerConfig().dt)
+        )
+    )
     assert coarse.energy_error > 10 * run.energy_error
 
 
@@ -67,8 +70,12 @@ def test_energy_record_matches_the_cores():
     run = simulate(cores_only(MergerConfig(friction=False, t_end=0.2, n_snapshots=5)))
     k = run.config.steps_per_snapshot
     for i in range(5):
-        e = core_energy(run.config.galaxies, run.core_positions[i], run.core_velocities[i],
-                        run.config.core_softening)
+        e = core_energy(
+            run.config.galaxies,
+            run.core_positions[i],
+            run.core_velocities[i],
+            run.config.core_softening,
+        )
         assert run.energy[i * k] == pytest.approx(e, rel=1e-12)
 
 
@@ -78,7 +85,7 @@ def test_friction_merges_the_cores_after_a_second_passage():
     minima = [i for i in range(1, len(sep) - 1) if sep[i] < sep[i - 1] and sep[i] <= sep[i + 1]]
     # A first passage that does not capture, a wide swing out, then the merger.
     assert 5 < sep[minima[0]] < 20
-    assert sep[minima[0]:].max() > 50
+    assert sep[minima[0] :].max() > 50
     assert sep[-1] < 0.5
     assert sep[-30:].max() < 1.0
     # Friction takes the reaction into the partner: the centre of mass stays put.
@@ -91,9 +98,14 @@ def test_friction_merges_the_cores_after_a_second_passage():
 
 
 def test_isolated_discs_stay_in_equilibrium():
-    far = (replace(Galaxy(n_disc=400, n_bulge=100), position=(-5000.0, 0, 0), velocity=(0, 0, 0)),
-           replace(Galaxy(n_disc=400, n_bulge=100, inclination=50), position=(5000.0, 0, 0),
-                   velocity=(0, 0, 0)))
+    far = (
+        replace(Galaxy(n_disc=400, n_bulge=100), position=(-5000.0, 0, 0), velocity=(0, 0, 0)),
+        replace(
+            Galaxy(n_disc=400, n_bulge=100, inclination=50),
+            position=(5000.0, 0, 0),
+            velocity=(0, 0, 0),
+        ),
+    )
     run = simulate(MergerConfig(galaxies=far, t_end=0.3, n_snapshots=4, friction=False))
     fam = run.family
     for i, c in ((0, -5000.0), (1, 5000.0)):
@@ -144,8 +156,14 @@ def test_three_galaxies_need_explicit_orbits():
     g = Galaxy(n_disc=50, n_bulge=10)
     with pytest.raises(ValueError, match="position and velocity"):
         MergerConfig(galaxies=(g, g, g))
-    three = tuple(replace(g, position=p, velocity=v) for p, v in (
-        ((-60.0, 0, 0), (0, 80.0, 0)), ((60.0, 0, 0), (0, -80.0, 0)), ((0, 80.0, 0), (0, 0, 0))))
+    three = tuple(
+        replace(g, position=p, velocity=v)
+        for p, v in (
+            ((-60.0, 0, 0), (0, 80.0, 0)),
+            ((60.0, 0, 0), (0, -80.0, 0)),
+            ((0, 80.0, 0), (0, 0, 0)),
+        )
+    )
     run = simulate(MergerConfig(galaxies=three, t_end=0.3, n_snapshots=4))
     assert run.positions.shape == (4, 3 * 60 + 3, 3)
     m = np.array([x.mass for x in three])

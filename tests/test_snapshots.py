@@ -56,13 +56,18 @@ def toy(n_per_type=(3, 4, 5, 0, 2, 1), seed=0) -> Snapshot:
     n = len(fam)
     mass = np.where(fam == 1, 0.5, rng.uniform(1, 2, n))  # halo: one mass, others vary
     u_col = np.where(fam == 0, rng.uniform(0, 1, n), np.nan)
-    return Snapshot(positions=rng.uniform(0, 10, (n, 3)) * u.kpc,
-                    velocities=rng.normal(size=(n, 3)) * u.km / u.s,
-                    masses=mass * GADGET_UNITS.mass,
-                    ids=rng.permutation(np.arange(10, 10 + n)).astype(np.uint64), family=fam,
-                    time=1.25 * GADGET_UNITS.time, units=GADGET_UNITS, box_size=[10.0] * 3 * u.kpc,
-                    periodic=True,
-                    columns={"InternalEnergy": u_col * (u.km / u.s) ** 2})
+    return Snapshot(
+        positions=rng.uniform(0, 10, (n, 3)) * u.kpc,
+        velocities=rng.normal(size=(n, 3)) * u.km / u.s,
+        masses=mass * GADGET_UNITS.mass,
+        ids=rng.permutation(np.arange(10, 10 + n)).astype(np.uint64),
+        family=fam,
+        time=1.25 * GADGET_UNITS.time,
+        units=GADGET_UNITS,
+        box_size=[10.0] * 3 * u.kpc,
+        periodic=True,
+        columns={"InternalEnergy": u_col * (u.km / u.s) ** 2},
+    )
 
 
 # --------------------------------------------------------------------------- real files
@@ -164,8 +169,9 @@ def test_headerless_hdf5_halo():
 
 
 @needs_data
-@pytest.mark.parametrize(("path", "fmt"), [(GALAXY, "gadget"), (GAS_BE, "gadget"),
-                                           (SWIFT, "hdf5"), (HALO, "hdf5")])
+@pytest.mark.parametrize(
+    ("path", "fmt"), [(GALAXY, "gadget"), (GAS_BE, "gadget"), (SWIFT, "hdf5"), (HALO, "hdf5")]
+)
 def test_detected_from_contents_not_name(tmp_path, path, fmt):
     assert detect_format(path).name == fmt
     misnamed = tmp_path / "snapshot.txt"
@@ -189,8 +195,14 @@ def test_load_run_of_the_gadget_folder():
 @pytest.mark.parametrize("num_files", [1, 3])
 def test_gadget_round_trip(tmp_path, fmt, order, precision, num_files):
     s = toy()
-    files = write_gadget(tmp_path / "snap_007", s, fmt=fmt, byte_order=order,
-                         precision=precision, num_files=num_files)
+    files = write_gadget(
+        tmp_path / "snap_007",
+        s,
+        fmt=fmt,
+        byte_order=order,
+        precision=precision,
+        num_files=num_files,
+    )
     assert len(files) == num_files
     r = read_snapshot(tmp_path / "snap_007")  # the base name finds snap_007.0
     assert r.meta["format"] == f"gadget{fmt}"
@@ -206,8 +218,10 @@ def test_gadget_round_trip(tmp_path, fmt, order, precision, num_files):
     assert np.array_equal(r.velocities.value, s.velocities.value[o].astype(precision))
     assert np.array_equal(r.masses.value, s.masses.value[o].astype(precision))
     gas = r.family == 0
-    assert np.array_equal(r.columns["InternalEnergy"].value[gas],
-                          s.columns["InternalEnergy"].value[o][gas].astype(precision))
+    assert np.array_equal(
+        r.columns["InternalEnergy"].value[gas],
+        s.columns["InternalEnergy"].value[o][gas].astype(precision),
+    )
     assert np.isnan(r.columns["InternalEnergy"].value[~gas]).all()
     assert r.time.value == 1.25
     assert r.periodic
@@ -219,7 +233,7 @@ def test_gadget_mass_block_only_for_types_without_massarr(tmp_path):
     (path,) = write_gadget(tmp_path / "m.dat", s, fmt=1)
     sizes, pos, raw = [], 0, path.read_bytes()
     while pos < len(raw):
-        n = int(np.frombuffer(raw[pos:pos + 4], "<i4")[0])
+        n = int(np.frombuffer(raw[pos : pos + 4], "<i4")[0])
         sizes.append(n)
         pos += n + 8
     # HEAD POS VEL ID MASS U: the halo (one mass) and the single black hole
@@ -252,13 +266,16 @@ def test_hdf5_round_trip_units_masstable_columns(tmp_path):
         assert "InternalEnergy" not in f["PartType2"]  # all NaN there: left out
         assert "PartType3" not in f
     gas = r.family == 0
-    assert np.array_equal(r.columns["InternalEnergy"].value[gas],
-                          s.columns["InternalEnergy"].value[o][gas])
+    assert np.array_equal(
+        r.columns["InternalEnergy"].value[gas], s.columns["InternalEnergy"].value[o][gas]
+    )
 
 
 def test_hdf5_multi_file(tmp_path):
-    parts = [(np.array([2, 1, 0, 0, 0, 0]), [10, 11], [20]), (np.array([1, 2, 0, 0, 0, 0]), [12],
-                                                               [21, 22])]
+    parts = [
+        (np.array([2, 1, 0, 0, 0, 0]), [10, 11], [20]),
+        (np.array([1, 2, 0, 0, 0, 0]), [12], [21, 22]),
+    ]
     for i, (n, gas_ids, halo_ids) in enumerate(parts):
         with h5py.File(tmp_path / f"snap_003.{i}.hdf5", "w") as f:
             h = f.create_group("Header")
@@ -282,8 +299,10 @@ def test_hdf5_multi_file(tmp_path):
 
 def test_text_csv_with_header_families_time_and_extra_column(tmp_path):
     p = tmp_path / "stars.csv"
-    p.write_text("# time = 2.5\nid,x,y,z,mass,type,temperature\n"
-                 "7,1,2,3,0.5,disk,5000\n8,4,5,6,0.25,bh,0\n9,7,8,9,0.5,3,6000\n")
+    p.write_text(
+        "# time = 2.5\nid,x,y,z,mass,type,temperature\n"
+        "7,1,2,3,0.5,disk,5000\n8,4,5,6,0.25,bh,0\n9,7,8,9,0.5,3,6000\n"
+    )
     s = read_snapshot(p)
     assert s.meta["format"] == "text"
     assert s.ids.tolist() == [7, 8, 9]
@@ -364,9 +383,12 @@ def records(blocks, order="<", fmt=1):
     for label, payload in blocks:
         mark = np.array(len(payload), order + "i4").tobytes()
         if fmt == 2:
-            out += (np.array(8, order + "i4").tobytes() + label.ljust(4).encode()
-                    + np.array(len(payload) + 8, order + "i4").tobytes()
-                    + np.array(8, order + "i4").tobytes())
+            out += (
+                np.array(8, order + "i4").tobytes()
+                + label.ljust(4).encode()
+                + np.array(len(payload) + 8, order + "i4").tobytes()
+                + np.array(8, order + "i4").tobytes()
+            )
         out += mark + payload + mark
     return out
 
@@ -377,9 +399,9 @@ def gadget_blocks(tmp_path):
     raw = path.read_bytes()
     blocks, pos = [], 0
     while pos < len(raw):
-        label = raw[pos + 4:pos + 8].decode().strip()
-        n = int(np.frombuffer(raw[pos + 16:pos + 20], "<i4")[0])
-        blocks.append((label, raw[pos + 20:pos + 20 + n]))
+        label = raw[pos + 4 : pos + 8].decode().strip()
+        n = int(np.frombuffer(raw[pos + 16 : pos + 20], "<i4")[0])
+        blocks.append((label, raw[pos + 20 : pos + 20 + n]))
         pos += 24 + n
     return blocks
 
@@ -445,7 +467,7 @@ def test_wrong_size_in_format2_label(tmp_path):
 def test_missing_mass_block(tmp_path):
     blocks = [(label, p) for label, p in gadget_blocks(tmp_path) if label != "MASS"]
     head = bytearray(blocks[0][1])
-    head[24 + 8:24 + 16] = np.zeros(1, "<f8").tobytes()  # Massarr[1] = 0: masses per particle
+    head[24 + 8 : 24 + 16] = np.zeros(1, "<f8").tobytes()  # Massarr[1] = 0: masses per particle
     blocks[0] = ("HEAD", bytes(head))
     bad = tmp_path / "nomass.g2"
     bad.write_bytes(records(blocks, fmt=2))
@@ -456,7 +478,7 @@ def test_missing_mass_block(tmp_path):
 def test_nall_disagreeing_with_pieces(tmp_path):
     files = write_gadget(tmp_path / "multi", toy(), fmt=1, num_files=2)
     raw = bytearray(files[0].read_bytes())
-    raw[4 + 96:4 + 100] = np.array(99, "<u4").tobytes()  # Nall[0] (header offset 96)
+    raw[4 + 96 : 4 + 100] = np.array(99, "<u4").tobytes()  # Nall[0] (header offset 96)
     files[0].write_bytes(bytes(raw))
     with pytest.raises(SnapshotError, match=r"Nall.*sum of Npart over 2 file"):
         read_snapshot(files[0])
@@ -532,7 +554,7 @@ def test_multi_file_gadget_with_nall_zero_uses_the_pieces_npart(tmp_path):
     files = write_gadget(tmp_path / "ic", s, fmt=2, byte_order=">", num_files=2)
     for f in files:  # IC writers often leave Nall (and NumFiles' partner fields) 0
         raw = bytearray(f.read_bytes())
-        raw[16 + 4 + 96:16 + 4 + 120] = bytes(24)
+        raw[16 + 4 + 96 : 16 + 4 + 120] = bytes(24)
         f.write_bytes(bytes(raw))
     r = read_snapshot(files[0])
     assert r.meta["nall"] == [0] * 6

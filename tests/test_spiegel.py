@@ -59,8 +59,12 @@ def test_nebula_renders(tmp_path: Path) -> None:
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "lichtspiel", "scene", *args],
-                          capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "lichtspiel", "scene", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
 
 
 def test_bad_input_is_reported(tmp_path: Path) -> None:

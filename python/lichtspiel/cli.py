@@ -26,8 +26,9 @@ def _progress(path: str, label: str) -> Iterator[rib.Progress | None]:
     if size < _PROGRESS_MIN_BYTES or not sys.stderr.isatty():
         yield None
         return
-    with click.progressbar(length=size, label=label, file=sys.stderr,
-                           show_eta=True, show_percent=True) as bar:
+    with click.progressbar(
+        length=size, label=label, file=sys.stderr, show_eta=True, show_percent=True
+    ) as bar:
         last = [0]
 
         def update(done: int, total: int) -> None:
@@ -59,8 +60,12 @@ def rib_group() -> None:
 
 @rib_group.command("check")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--max-errors", default=1000, show_default=True,
-              help="Error messages to list per file (all are counted).")
+@click.option(
+    "--max-errors",
+    default=1000,
+    show_default=True,
+    help="Error messages to list per file (all are counted).",
+)
 @click.option("-q", "--quiet", is_flag=True, help="Print only errors and the totals.")
 def rib_check(files: tuple[str, ...], max_errors: int, quiet: bool) -> None:
     """Read FILES and list every error in them.
@@ -95,8 +100,9 @@ def rib_check(files: tuple[str, ...], max_errors: int, quiet: bool) -> None:
 
 @rib_group.command("cat")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", default="-", show_default=True,
-              help="Where to write; '-' is standard output.")
+@click.option(
+    "-o", "--output", default="-", show_default=True, help="Where to write; '-' is standard output."
+)
 @click.option("--binary", is_flag=True, help="Write the binary encoding (RISpec 3.2 App. C).")
 @click.option("--gzip", "gzip_", is_flag=True, help="Compress the output with gzip.")
 def rib_cat(file: str, output: str, binary: bool, gzip_: bool) -> None:
@@ -127,8 +133,7 @@ class _BucketBar:
     def __init__(self, label: str, enabled: bool) -> None:
         self._bar: Any = None
         if enabled and sys.stderr.isatty():
-            self._bar = click.progressbar(length=1, label=label, file=sys.stderr,
-                                          show_percent=True)
+            self._bar = click.progressbar(length=1, label=label, file=sys.stderr, show_percent=True)
         self._done = 0
 
     def update(self, done: int, total: int) -> None:
@@ -148,26 +153,57 @@ class _BucketBar:
 
 @cli.command("render")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("-t", "--threads", default=0, show_default=True,
-              help="Worker threads (0: all cores). The image does not depend on it.")
-@click.option("--crop", nargs=4, type=float, default=None,
-              metavar="XMIN XMAX YMIN YMAX", help="Render only this window (NDC), like CropWindow.")
-@click.option("--res", nargs=2, type=int, default=None, metavar="W H",
-              help="Override the Format resolution.")
-@click.option("--allow-procedurals", is_flag=True,
-              help='Let Procedural "RunProgram" and "DynamicLoad" run programs named by the RIB.')
+@click.option(
+    "-t",
+    "--threads",
+    default=0,
+    show_default=True,
+    help="Worker threads (0: all cores). The image does not depend on it.",
+)
+@click.option(
+    "--crop",
+    nargs=4,
+    type=float,
+    default=None,
+    metavar="XMIN XMAX YMIN YMAX",
+    help="Render only this window (NDC), like CropWindow.",
+)
+@click.option(
+    "--res", nargs=2, type=int, default=None, metavar="W H", help="Override the Format resolution."
+)
+@click.option(
+    "--allow-procedurals",
+    is_flag=True,
+    help='Let Procedural "RunProgram" and "DynamicLoad" run programs named by the RIB.',
+)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar or per-frame lines.")
-@click.option("--cluster", default=None, metavar="SPEC",
-              help="Render on Dask, one task per file: local[:N], tcp://HOST:PORT, "
-                   "slurm|pbs|sge[:JOBS].")
-@click.option("--retries", type=click.IntRange(0), default=None,
-              help="With --cluster: tries again for a frame whose worker died or that "
-                   "raised unexpectedly  [default: 2].")
-@click.option("--force", is_flag=True,
-              help="With --cluster: render every file, even those the manifest has.")
-def render_cmd(files: tuple[str, ...], threads: int, crop: tuple[float, ...] | None,
-               res: tuple[int, int] | None, allow_procedurals: bool, quiet: bool,
-               cluster: str | None, retries: int | None, force: bool) -> None:
+@click.option(
+    "--cluster",
+    default=None,
+    metavar="SPEC",
+    help="Render on Dask, one task per file: local[:N], tcp://HOST:PORT, slurm|pbs|sge[:JOBS].",
+)
+@click.option(
+    "--retries",
+    type=click.IntRange(0),
+    default=None,
+    help="With --cluster: tries again for a frame whose worker died or that "
+    "raised unexpectedly  [default: 2].",
+)
+@click.option(
+    "--force", is_flag=True, help="With --cluster: render every file, even those the manifest has."
+)
+def render_cmd(
+    files: tuple[str, ...],
+    threads: int,
+    crop: tuple[float, ...] | None,
+    res: tuple[int, int] | None,
+    allow_procedurals: bool,
+    quiet: bool,
+    cluster: str | None,
+    retries: int | None,
+    force: bool,
+) -> None:
     """Render the frames of RIB FILES to the displays they name.
 
     Files without a Display request are written to ri.tif. Errors in the
@@ -184,20 +220,33 @@ def render_cmd(files: tuple[str, ...], threads: int, crop: tuple[float, ...] | N
     if cluster is not None:
         from lichtspiel import farm
 
-        sys.exit(farm.render_ribs(files, cluster, retries=2 if retries is None else retries,
-                                  force=force, threads=threads, crop=crop,
-                                  resolution=(res[0], res[1]) if res else None,
-                                  allow_procedurals=allow_procedurals, quiet=quiet))
+        sys.exit(
+            farm.render_ribs(
+                files,
+                cluster,
+                retries=2 if retries is None else retries,
+                force=force,
+                threads=threads,
+                crop=crop,
+                resolution=(res[0], res[1]) if res else None,
+                allow_procedurals=allow_procedurals,
+                quiet=quiet,
+            )
+        )
     if retries is not None or force:
         raise click.UsageError("--retries and --force go with --cluster")
     failed = False
     for path in files:
         bar = _BucketBar(f"rendering {os.path.basename(path)}", enabled=not quiet)
         try:
-            result = render_mod.render_file(path, threads=threads, crop=crop,
-                                            resolution=(res[0], res[1]) if res else None,
-                                            allow_procedurals=allow_procedurals,
-                                            progress=bar.update)
+            result = render_mod.render_file(
+                path,
+                threads=threads,
+                crop=crop,
+                resolution=(res[0], res[1]) if res else None,
+                allow_procedurals=allow_procedurals,
+                progress=bar.update,
+            )
         except OSError as e:
             click.echo(f"{path}: error: {e.strerror or e}", err=True)
             failed = True
@@ -229,13 +278,21 @@ def render_cmd(files: tuple[str, ...], threads: int, crop: tuple[float, ...] | N
 
 @cli.command("slc")
 @click.argument("files", nargs=-1, type=click.Path(dir_okay=False))
-@click.option("-I", "--include", "include_dirs", multiple=True, metavar="DIR",
-              help="Folder searched for #include files (after the shader's own folder).")
-@click.option("--list", "list_shipped", is_flag=True,
-              help="List the shaders shipped with lichtspiel.")
+@click.option(
+    "-I",
+    "--include",
+    "include_dirs",
+    multiple=True,
+    metavar="DIR",
+    help="Folder searched for #include files (after the shader's own folder).",
+)
+@click.option(
+    "--list", "list_shipped", is_flag=True, help="List the shaders shipped with lichtspiel."
+)
 @click.option("-q", "--quiet", is_flag=True, help="Print errors only.")
-def slc_cmd(files: tuple[str, ...], include_dirs: tuple[str, ...], list_shipped: bool,
-            quiet: bool) -> None:
+def slc_cmd(
+    files: tuple[str, ...], include_dirs: tuple[str, ...], list_shipped: bool, quiet: bool
+) -> None:
     """Compile RenderMan Shading Language FILES and report their errors.
 
     Each error is shown as file:line:col with the source line and a caret.

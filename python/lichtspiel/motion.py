@@ -77,15 +77,18 @@ def hermite(p0: Array, m0: Array, p1: Array, m1: Array, h: float, s: float) -> A
     """Cubic Hermite curve at ``s`` in [0, 1] between ``p0`` and ``p1`` with
     tangents ``m0``, ``m1`` (per unit time) over an interval of length ``h``."""
     s2, s3 = s * s, s * s * s
-    return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * m0
-            + (3 * s2 - 2 * s3) * p1 + (s3 - s2) * h * m1)
+    return (
+        (2 * s3 - 3 * s2 + 1) * p0
+        + (s3 - 2 * s2 + s) * h * m0
+        + (3 * s2 - 2 * s3) * p1
+        + (s3 - s2) * h * m1
+    )
 
 
 def _hermite_rate(p0: Array, m0: Array, p1: Array, m1: Array, h: float, s: float) -> Array:
     """Time derivative of `hermite`."""
     s2 = s * s
-    return ((6 * s2 - 6 * s) * (p0 - p1) / h + (3 * s2 - 4 * s + 1) * m0
-            + (3 * s2 - 2 * s) * m1)
+    return (6 * s2 - 6 * s) * (p0 - p1) / h + (3 * s2 - 4 * s + 1) * m0 + (3 * s2 - 2 * s) * m1
 
 
 def _take(a: npt.NDArray[Any], rows: npt.NDArray[np.intp]) -> npt.NDArray[Any]:
@@ -136,11 +139,15 @@ class Motion:
         Optional per-snapshot dicts of per-particle arrays to carry along.
     """
 
-    def __init__(self, times: Sequence[float] | Array, positions: Sequence[Array],
-                 ids: Sequence[npt.NDArray[np.integer[Any]]],
-                 velocities: Sequence[Array] | None = None,
-                 box_size: Sequence[float] | Array | None = None,
-                 attributes: Sequence[Mapping[str, npt.NDArray[Any]]] | None = None) -> None:
+    def __init__(
+        self,
+        times: Sequence[float] | Array,
+        positions: Sequence[Array],
+        ids: Sequence[npt.NDArray[np.integer[Any]]],
+        velocities: Sequence[Array] | None = None,
+        box_size: Sequence[float] | Array | None = None,
+        attributes: Sequence[Mapping[str, npt.NDArray[Any]]] | None = None,
+    ) -> None:
         self.times = np.asarray(times, dtype=np.float64)
         n = len(self.times)
         if n < 1 or len(positions) != n or len(ids) != n:
@@ -151,8 +158,9 @@ class Motion:
             raise ValueError("velocities need one entry per snapshot")
         self._pos = [np.asarray(p) for p in positions]
         self._vel = None if velocities is None else [np.asarray(v) for v in velocities]
-        self._attrs = [dict(a) for a in attributes] if attributes is not None else \
-            [{} for _ in range(n)]
+        self._attrs = (
+            [dict(a) for a in attributes] if attributes is not None else [{} for _ in range(n)]
+        )
         self.box = None if box_size is None else np.asarray(box_size, dtype=np.float64)
         # Each snapshot's IDs sorted once, with the permutation back to rows;
         # ID matching is then a binary search per particle.
@@ -161,8 +169,7 @@ class Motion:
         for s, raw in enumerate(ids):
             sid: npt.NDArray[np.uint64] = np.asarray(raw).astype(np.uint64, copy=False)
             if len(sid) != len(self._pos[s]):
-                raise ValueError(f"snapshot {s}: {len(sid)} IDs for {len(self._pos[s])} "
-                                 "positions")
+                raise ValueError(f"snapshot {s}: {len(sid)} IDs for {len(self._pos[s])} positions")
             order = np.argsort(sid, kind="stable")
             si = sid[order]
             if len(si) > 1 and not (np.diff(si) > 0).all():
@@ -172,8 +179,9 @@ class Motion:
         self._cache: _Segment | None = None
 
     @classmethod
-    def from_snapshots(cls, snaps: Sequence[Snapshot],
-                       use_velocities: bool | None = None) -> Motion:
+    def from_snapshots(
+        cls, snaps: Sequence[Snapshot], use_velocities: bool | None = None
+    ) -> Motion:
         """A `Motion` over snapshots (sorted by time), in the first one's units.
 
         Velocities are converted to length per unit of the snapshots' time
@@ -192,23 +200,34 @@ class Motion:
             use_velocities = have_vel and not any(s.cosmological for s in snaps)
         if use_velocities and not have_vel:
             raise ValueError("use_velocities: some snapshots have no velocities")
-        vel = [s.velocities.to_value(length / tunit) for s in snaps
-               if s.velocities is not None] if use_velocities else None
-        attrs = [{"family": s.family, **({"masses": s.masses.value}
-                                         if s.masses is not None else {})} for s in snaps]
+        vel = (
+            [s.velocities.to_value(length / tunit) for s in snaps if s.velocities is not None]
+            if use_velocities
+            else None
+        )
+        attrs = [
+            {"family": s.family, **({"masses": s.masses.value} if s.masses is not None else {})}
+            for s in snaps
+        ]
         box = None
         if first.periodic and first.box_size is not None:
             box = first.box_size.to_value(length)
-        return cls([float(s.time.to_value(tunit)) for s in snaps],
-                   [s.positions.to_value(length) for s in snaps], [s.ids for s in snaps],
-                   velocities=vel, box_size=box, attributes=attrs)
+        return cls(
+            [float(s.time.to_value(tunit)) for s in snaps],
+            [s.positions.to_value(length) for s in snaps],
+            [s.ids for s in snaps],
+            velocities=vel,
+            box_size=box,
+            attributes=attrs,
+        )
 
     def frame_times(self, n_frames: int) -> Array:
         """``n_frames`` evenly spaced times from the first to the last snapshot."""
         return np.linspace(self.times[0], self.times[-1], n_frames)
 
-    def _lookup(self, s: int, ids: npt.NDArray[np.uint64]) -> tuple[npt.NDArray[np.intp],
-                                                                     npt.NDArray[np.bool_]]:
+    def _lookup(
+        self, s: int, ids: npt.NDArray[np.uint64]
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
         """Rows of ``ids`` in snapshot ``s`` and whether each is there."""
         si = self._sorted[s]
         j = np.searchsorted(si, ids)
@@ -231,8 +250,9 @@ class Motion:
         r0, in0 = self._lookup(k, union)
         r1, in1 = self._lookup(k + 1, union)
         h = t[k + 1] - t[k]
-        p0 = np.where(in0[:, None], _take(self._pos[k], r0),
-                      _take(self._pos[k + 1], r1)).astype(np.float64)
+        p0 = np.where(in0[:, None], _take(self._pos[k], r0), _take(self._pos[k + 1], r1)).astype(
+            np.float64
+        )
         p1_raw = np.where(in1[:, None], _take(self._pos[k + 1], r1), p0).astype(np.float64)
         p1 = self._unwrap(p0, p1_raw)
         crossed = (p1 != p1_raw).any(axis=1) if self.box is not None else np.zeros(len(p0), bool)
@@ -254,15 +274,23 @@ class Motion:
         attrs: dict[str, npt.NDArray[Any]] = {}
         for name in self._attrs[k].keys() & self._attrs[k + 1].keys():
             a0, a1 = self._attrs[k][name], self._attrs[k + 1][name]
-            attrs[name] = np.where(in0.reshape((-1,) + (1,) * (a0.ndim - 1)), _take(a0, r0),
-                                   _take(a1, r1))
+            attrs[name] = np.where(
+                in0.reshape((-1,) + (1,) * (a0.ndim - 1)), _take(a0, r0), _take(a1, r1)
+            )
         seg = _Segment(k, union, p0, m0, p1, m1, leave, arrive, crossed, attrs)
         self._cache = seg
         return seg
 
-    def _catmull_rom(self, k: int, union: npt.NDArray[np.uint64], p0: Array, p1: Array,
-                     in0: npt.NDArray[np.bool_], in1: npt.NDArray[np.bool_],
-                     chord: Array) -> tuple[Array, Array]:
+    def _catmull_rom(
+        self,
+        k: int,
+        union: npt.NDArray[np.uint64],
+        p0: Array,
+        p1: Array,
+        in0: npt.NDArray[np.bool_],
+        in1: npt.NDArray[np.bool_],
+        chord: Array,
+    ) -> tuple[Array, Array]:
         """Tangents at snapshots k and k+1 from their neighbours; one-sided
         (the chord) where a neighbour is missing, so knots shared by two
         segments get the same tangent from both."""
@@ -328,5 +356,6 @@ class Motion:
         else:
             vel = np.zeros_like(pos)
         attrs = {name: a[order] for name, a in self._attrs[k].items()}
-        return FrameState(float(self.times[k]), self._sorted[k], pos, vel,
-                          np.ones(len(order)), attrs)
+        return FrameState(
+            float(self.times[k]), self._sorted[k], pos, vel, np.ones(len(order)), attrs
+        )

@@ -98,14 +98,18 @@ def motion_from_snapshots(snaps: Sequence[Snapshot], columns: Sequence[str] = ()
     tunit = snaps[0].time.unit
     vel = None
     if all(s.velocities is not None for s in snaps) and not any(s.cosmological for s in snaps):
-        vel = [s.velocities.to_value(length / tunit) for s in snaps
-               if s.velocities is not None]
+        vel = [s.velocities.to_value(length / tunit) for s in snaps if s.velocities is not None]
     box = None
     if snaps[0].periodic and snaps[0].box_size is not None:
         box = snaps[0].box_size.to_value(length)
-    return Motion([float(s.time.to_value(tunit)) for s in snaps],
-                  [s.positions.to_value(length) for s in snaps], [s.ids for s in snaps],
-                  velocities=vel, box_size=box, attributes=attrs)
+    return Motion(
+        [float(s.time.to_value(tunit)) for s in snaps],
+        [s.positions.to_value(length) for s in snaps],
+        [s.ids for s in snaps],
+        velocities=vel,
+        box_size=box,
+        attributes=attrs,
+    )
 
 
 @dataclass(frozen=True)
@@ -138,9 +142,16 @@ class Movie:
         Render threads (0: every core).
     """
 
-    def __init__(self, motion: Motion, look: StarLook, camera: CameraPath,
-                 settings: RenderSettings, n_frames: int, directory: str | os.PathLike[str],
-                 threads: int = 0) -> None:
+    def __init__(
+        self,
+        motion: Motion,
+        look: StarLook,
+        camera: CameraPath,
+        settings: RenderSettings,
+        n_frames: int,
+        directory: str | os.PathLike[str],
+        threads: int = 0,
+    ) -> None:
         if n_frames < 1:
             raise SceneError(f"frames: expected at least 1, found {n_frames}")
         self.motion = motion
@@ -161,10 +172,13 @@ class Movie:
         # Check every option that can fail on the first frame, before any work.
         stars, _ = self.stars(0)
         if not len(stars) and not len(stars.black_holes):
-            have = sorted({Family(int(f)).name.lower() for f in
-                           np.unique(first.attributes.get("family", []))})
-            raise SceneError("nothing to draw: no particle of the families drawn "
-                             f"(the run has: {', '.join(have) or 'none'}; set look.families)")
+            have = sorted(
+                {Family(int(f)).name.lower() for f in np.unique(first.attributes.get("family", []))}
+            )
+            raise SceneError(
+                "nothing to draw: no particle of the families drawn "
+                f"(the run has: {', '.join(have) or 'none'}; set look.families)"
+            )
 
     @property
     def frames_dir(self) -> Path:
@@ -201,8 +215,16 @@ class Movie:
     def fingerprint(self) -> str:
         """A digest of everything that decides the pixels: look, camera,
         image settings, frame count and the run's times and size."""
-        key = repr((self.look, self.camera, self.settings, self.n_frames,
-                    self.motion.times.tolist(), self._particles))
+        key = repr(
+            (
+                self.look,
+                self.camera,
+                self.settings,
+                self.n_frames,
+                self.motion.times.tolist(),
+                self._particles,
+            )
+        )
         return hashlib.sha256(key.encode()).hexdigest()[:16]
 
     def _check_fingerprint(self) -> None:
@@ -214,15 +236,20 @@ class Movie:
             theirs = mark.read_text().strip()
             done = any(png_complete(p) for p in self.frames_dir.glob("frame_*.png"))
             if theirs != mine and done:
-                raise SceneError(f"{self.frames_dir}: holds frames made with another "
-                                 "configuration; remove them or choose another output "
-                                 "directory")
+                raise SceneError(
+                    f"{self.frames_dir}: holds frames made with another "
+                    "configuration; remove them or choose another output "
+                    "directory"
+                )
         if not mark.exists() or mark.read_text().strip() != mine:
             mark.write_text(mine + "\n")
 
-    def render_frames(self, progress: Callable[[FrameReport], None] | None = None,
-                      buckets: Callable[[int, int], None] | None = None,
-                      frames: Sequence[int] | None = None) -> list[FrameReport]:
+    def render_frames(
+        self,
+        progress: Callable[[FrameReport], None] | None = None,
+        buckets: Callable[[int, int], None] | None = None,
+        frames: Sequence[int] | None = None,
+    ) -> list[FrameReport]:
         """Renders the frames not yet complete; returns a report per frame.
 
         ``progress`` is called after each frame, ``buckets(done, total)``
@@ -250,8 +277,9 @@ class Movie:
             shutil.rmtree(ribdir, ignore_errors=True)
         return reports
 
-    def _render_one(self, writer: FrameWriter, i: int, final: Path,
-                    buckets: Callable[[int, int], None] | None) -> FrameReport:
+    def _render_one(
+        self, writer: FrameWriter, i: int, final: Path, buckets: Callable[[int, int], None] | None
+    ) -> FrameReport:
         t0 = time.perf_counter()
         stars, cam = self.stars(i)
         pid = os.getpid()
@@ -261,8 +289,9 @@ class Movie:
             writer.write(rib, stars, cam, os.fspath(tmp), driver="png", mode="rgb", frame=i + 1)
             result = render.render_file(rib, threads=self.threads, progress=buckets)
             if result.errors:
-                raise LichtspielError(f"frame {i + 1}: the renderer reported: "
-                                      + "; ".join(result.errors[:3]))
+                raise LichtspielError(
+                    f"frame {i + 1}: the renderer reported: " + "; ".join(result.errors[:3])
+                )
             if not png_complete(tmp):
                 raise LichtspielError(f"frame {i + 1}: the renderer wrote no image to {tmp}")
             os.replace(tmp, final)
@@ -273,8 +302,11 @@ class Movie:
         stats = result.frames[0].stats if result.frames else {}
         return FrameReport(i, final, False, time.perf_counter() - t0, dict(stats))
 
-    def write_rib(self, directory: str | os.PathLike[str] | None = None,
-                  progress: Callable[[FrameReport], None] | None = None) -> Path:
+    def write_rib(
+        self,
+        directory: str | os.PathLike[str] | None = None,
+        progress: Callable[[FrameReport], None] | None = None,
+    ) -> Path:
         """Writes every frame's RIB (``frame_00001.rib ...``), the header
         archive ``look.rib`` and the shaders' sources in ``shaders/``, for any
         RenderMan renderer (images go to ``frame_00001.tif``, the ``"file"``
@@ -289,8 +321,15 @@ class Movie:
                 t0 = time.perf_counter()
                 stars, cam = self.stars(i)
                 path = out / f"frame_{i + 1:05d}.rib"
-                writer.write(path, stars, cam, f"frame_{i + 1:05d}.tif", driver="file",
-                             mode="rgb", frame=i + 1)
+                writer.write(
+                    path,
+                    stars,
+                    cam,
+                    f"frame_{i + 1:05d}.tif",
+                    driver="file",
+                    mode="rgb",
+                    frame=i + 1,
+                )
                 if progress is not None:
                     progress(FrameReport(i, path, False, time.perf_counter() - t0))
         finally:
@@ -324,9 +363,13 @@ def _frames(paths: Sequence[Path]) -> Iterator[Any]:
             yield next(c.decode(video=0))
 
 
-def assemble_video(frames: Sequence[str | os.PathLike[str]], output: str | os.PathLike[str],
-                   fps: int = 25, crf: int = 18,
-                   progress: Callable[[int], None] | None = None) -> Path:
+def assemble_video(
+    frames: Sequence[str | os.PathLike[str]],
+    output: str | os.PathLike[str],
+    fps: int = 25,
+    crf: int = 18,
+    progress: Callable[[int], None] | None = None,
+) -> Path:
     """Encodes PNG ``frames`` (in order) as an H.264 MP4 at ``fps``.
 
     Written under a temporary name and renamed when complete. Odd widths or
@@ -354,8 +397,7 @@ def assemble_video(frames: Sequence[str | os.PathLike[str]], output: str | os.Pa
                     stream.height = frame.height - frame.height % 2
                     stream.pix_fmt = "yuv420p"
                     stream.options = {"crf": str(crf), "preset": "medium"}
-                img = frame.reformat(width=stream.width, height=stream.height,
-                                     format="yuv420p")
+                img = frame.reformat(width=stream.width, height=stream.height, format="yuv420p")
                 img.pts = i
                 for packet in stream.encode(img):
                     container.mux(packet)

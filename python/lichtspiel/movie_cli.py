@@ -74,16 +74,39 @@ _SUBTABLES = ("surface", "prominence_params", "displacement", "glow_params")
 #: Every section and key with its default value.
 DEFAULTS: dict[str, dict[str, Any]] = {
     "input": {"snapshots": "", "format": "", "stars": 14000, "snapshots_count": 251},
-    "output": {"directory": "movie", "frames": 2500, "fps": 25, "video": "movie.mp4",
-               "rib_only": False},
-    "render": {"resolution": [768, 768], "samples": [3, 3], "filter": "gaussian",
-               "filter_width": [2.0, 2.0], "threads": 0},
+    "output": {
+        "directory": "movie",
+        "frames": 2500,
+        "fps": 25,
+        "video": "movie.mp4",
+        "rib_only": False,
+    },
+    "render": {
+        "resolution": [768, 768],
+        "samples": [3, 3],
+        "filter": "gaussian",
+        "filter_width": [2.0, 2.0],
+        "threads": 0,
+    },
     "look": {f.name: getattr(_LOOK, f.name) for f in fields(StarLook)},
-    "camera": {"preset": "orbit", "fov": 40.0, "position": [0.0, -150.0, 80.0],
-               "look_at": [0.0, 0.0, 0.0], "up": [0.0, 0.0, 1.0], "centre": "auto",
-               "distance": 160.0, "end_distance": 110.0, "elevation": 35.0, "azimuth": -90.0,
-               "turns": 0.25, "axis": [0.0, 0.0, 1.0], "offset": [0.0, -90.0, 60.0],
-               "galaxy": -1, "galaxy_column": "Galaxy", "keyframes": []},
+    "camera": {
+        "preset": "orbit",
+        "fov": 40.0,
+        "position": [0.0, -150.0, 80.0],
+        "look_at": [0.0, 0.0, 0.0],
+        "up": [0.0, 0.0, 1.0],
+        "centre": "auto",
+        "distance": 160.0,
+        "end_distance": 110.0,
+        "elevation": 35.0,
+        "azimuth": -90.0,
+        "turns": 0.25,
+        "axis": [0.0, 0.0, 1.0],
+        "offset": [0.0, -90.0, 60.0],
+        "galaxy": -1,
+        "galaxy_column": "Galaxy",
+        "keyframes": [],
+    },
 }
 # Keys whose default is None in StarLook: what TOML (which has no null) leaves out.
 _OPTIONAL = {"color_range", "size_range", "families"}
@@ -130,8 +153,10 @@ def _check_value(source: str, key: str, default: Any, value: Any) -> Any:
         if default and all(isinstance(d, (int, float)) for d in default):
             if len(value) != len(default):
                 raise _fail(source, key, f"{len(default)} numbers", value)
-            return [_check_value(source, f"{key}[{i}]", d, v)
-                    for i, (d, v) in enumerate(zip(default, value, strict=True))]
+            return [
+                _check_value(source, f"{key}[{i}]", d, v)
+                for i, (d, v) in enumerate(zip(default, value, strict=True))
+            ]
         return value
     if isinstance(default, Mapping):
         if not isinstance(value, dict):
@@ -183,31 +208,43 @@ def parse_config(data: Mapping[str, Any], source: str = "<config>") -> MovieConf
                 continue
             out[k] = _check_value(source, key, defaults[k], v)
         sections[name] = out
-    cfg = MovieConfig(source, sections["input"], sections["output"], sections["render"],
-                      sections["look"], sections["camera"])
+    cfg = MovieConfig(
+        source,
+        sections["input"],
+        sections["output"],
+        sections["render"],
+        sections["look"],
+        sections["camera"],
+    )
     _check_ranges(cfg)
     return cfg
 
 
 def _keyframes(source: str, value: Any) -> list[dict[str, Any]]:
     if not isinstance(value, list):
-        raise _fail(source, "camera.keyframes", "a list of tables ([[camera.keyframes]])",
-                    value)
+        raise _fail(source, "camera.keyframes", "a list of tables ([[camera.keyframes]])", value)
     cam = DEFAULTS["camera"]
-    proto = {"time": 0.0, "position": cam["position"], "look_at": cam["look_at"],
-             "up": cam["up"], "fov": cam["fov"]}
-    return [_check_value(source, f"camera.keyframes[{i}]", proto, k)
-            for i, k in enumerate(value)]
+    proto = {
+        "time": 0.0,
+        "position": cam["position"],
+        "look_at": cam["look_at"],
+        "up": cam["up"],
+        "fov": cam["fov"],
+    }
+    return [_check_value(source, f"camera.keyframes[{i}]", proto, k) for i, k in enumerate(value)]
 
 
 def _check_ranges(cfg: MovieConfig) -> None:
     src = cfg.source
-    positive = [("output.frames", cfg.output["frames"]), ("output.fps", cfg.output["fps"]),
-                ("input.stars", cfg.input["stars"]),
-                ("render.resolution[0]", cfg.render["resolution"][0]),
-                ("render.resolution[1]", cfg.render["resolution"][1]),
-                ("render.samples[0]", cfg.render["samples"][0]),
-                ("render.samples[1]", cfg.render["samples"][1])]
+    positive = [
+        ("output.frames", cfg.output["frames"]),
+        ("output.fps", cfg.output["fps"]),
+        ("input.stars", cfg.input["stars"]),
+        ("render.resolution[0]", cfg.render["resolution"][0]),
+        ("render.resolution[1]", cfg.render["resolution"][1]),
+        ("render.samples[0]", cfg.render["samples"][0]),
+        ("render.samples[1]", cfg.render["samples"][1]),
+    ]
     for key, v in positive:
         if v < 1:
             raise _fail(src, key, "a positive number", v)
@@ -288,22 +325,37 @@ def make_camera(cfg: MovieConfig) -> CameraPath:
     c = cfg.camera
     try:
         if c["preset"] == "fixed":
-            return Fixed(Camera(tuple(c["position"]), tuple(c["look_at"]), tuple(c["up"]),
-                                c["fov"]))
+            return Fixed(
+                Camera(tuple(c["position"]), tuple(c["look_at"]), tuple(c["up"]), c["fov"])
+            )
         if c["preset"] == "orbit":
             centre = None if c["centre"] == "auto" else tuple(c["centre"])
-            return Orbit(centre=centre, distance=c["distance"],
-                         end_distance=c["end_distance"] or None, elevation=c["elevation"],
-                         azimuth=c["azimuth"], turns=c["turns"], fov=c["fov"],
-                         axis=tuple(c["axis"]))
+            return Orbit(
+                centre=centre,
+                distance=c["distance"],
+                end_distance=c["end_distance"] or None,
+                elevation=c["elevation"],
+                azimuth=c["azimuth"],
+                turns=c["turns"],
+                fov=c["fov"],
+                axis=tuple(c["axis"]),
+            )
         if c["preset"] == "follow":
-            return Follow(offset=tuple(c["offset"]), up=tuple(c["up"]), fov=c["fov"],
-                          galaxy=None if c["galaxy"] < 0 else c["galaxy"],
-                          galaxy_column=c["galaxy_column"])
+            return Follow(
+                offset=tuple(c["offset"]),
+                up=tuple(c["up"]),
+                fov=c["fov"],
+                galaxy=None if c["galaxy"] < 0 else c["galaxy"],
+                galaxy_column=c["galaxy_column"],
+            )
         keys = c["keyframes"]
-        return Keyframes(times=[k["time"] for k in keys],
-                         views=[Camera(tuple(k["position"]), tuple(k["look_at"]),
-                                       tuple(k["up"]), k["fov"]) for k in keys])
+        return Keyframes(
+            times=[k["time"] for k in keys],
+            views=[
+                Camera(tuple(k["position"]), tuple(k["look_at"]), tuple(k["up"]), k["fov"])
+                for k in keys
+            ],
+        )
     except SceneError as e:
         raise ConfigError(f"{cfg.source}: camera: {e}") from None
 
@@ -311,9 +363,12 @@ def make_camera(cfg: MovieConfig) -> CameraPath:
 def make_settings(cfg: MovieConfig) -> RenderSettings:
     """The image settings of a configuration."""
     r = cfg.render
-    return RenderSettings(resolution=(r["resolution"][0], r["resolution"][1]),
-                          samples=(r["samples"][0], r["samples"][1]), filter=r["filter"],
-                          filter_width=(r["filter_width"][0], r["filter_width"][1]))
+    return RenderSettings(
+        resolution=(r["resolution"][0], r["resolution"][1]),
+        samples=(r["samples"][0], r["samples"][1]),
+        filter=r["filter"],
+        filter_width=(r["filter_width"][0], r["filter_width"][1]),
+    )
 
 
 def load_snapshots(cfg: MovieConfig, echo: Callable[[str], None]) -> list[Any]:
@@ -328,10 +383,14 @@ def load_snapshots(cfg: MovieConfig, echo: Callable[[str], None]) -> list[Any]:
     n = cfg.input["stars"]
     per = max(n // 2, 1)
     disc, bulge = per - per // 5, per // 5
-    gals = (Galaxy(n_disc=disc, n_bulge=bulge, inclination=20.0, node=0.0),
-            Galaxy(n_disc=disc, n_bulge=bulge, inclination=70.0, node=40.0))
-    echo(f"simulating a merger of two galaxies, {2 * per} stars, "
-         f"{cfg.input['snapshots_count']} snapshots ...")
+    gals = (
+        Galaxy(n_disc=disc, n_bulge=bulge, inclination=20.0, node=0.0),
+        Galaxy(n_disc=disc, n_bulge=bulge, inclination=70.0, node=40.0),
+    )
+    echo(
+        f"simulating a merger of two galaxies, {2 * per} stars, "
+        f"{cfg.input['snapshots_count']} snapshots ..."
+    )
     t0 = time.perf_counter()
     run = simulate(MergerConfig(galaxies=gals, n_snapshots=cfg.input["snapshots_count"]))
     echo(f"  done in {time.perf_counter() - t0:.1f} s")
@@ -344,13 +403,19 @@ def build_movie(cfg: MovieConfig, echo: Callable[[str], None]) -> Movie:
     camera = make_camera(cfg)
     settings = make_settings(cfg)
     snaps = load_snapshots(cfg, echo)
-    columns = [b for b in (look.color_by, look.size_by)
-               if b not in ("family", "mass", "constant")]
+    columns = [b for b in (look.color_by, look.size_by) if b not in ("family", "mass", "constant")]
     if isinstance(camera, Follow) and camera.galaxy is not None:
         columns.append(camera.galaxy_column)
     motion = motion_from_snapshots(snaps, columns)
-    return Movie(motion, look, camera, settings, cfg.output["frames"],
-                 cfg.output["directory"], threads=cfg.render["threads"])
+    return Movie(
+        motion,
+        look,
+        camera,
+        settings,
+        cfg.output["frames"],
+        cfg.output["directory"],
+        threads=cfg.render["threads"],
+    )
 
 
 # --- the commands ------------------------------------------------------------------
@@ -368,9 +433,14 @@ class _FrameBar:
         self.seconds = 0.0
         self._enabled = enabled
         if enabled and sys.stderr.isatty():
-            self._bar = click.progressbar(length=total, label=label, file=sys.stderr,
-                                          show_eta=True, show_pos=True,
-                                          item_show_func=lambda s: s)
+            self._bar = click.progressbar(
+                length=total,
+                label=label,
+                file=sys.stderr,
+                show_eta=True,
+                show_pos=True,
+                item_show_func=lambda s: s,
+            )
             self._bar.render_progress()
 
     def frame(self, rep: FrameReport) -> None:
@@ -403,10 +473,10 @@ class _FrameBar:
             self._bar.render_finish()
 
 
-def _run(cfg: MovieConfig, quiet: bool, cluster: str | None = None, retries: int = 2,
-         force: bool = False) -> None:
-    echo: Callable[[str], None] = (lambda s: None) if quiet else (
-        lambda s: click.echo(s, err=True))
+def _run(
+    cfg: MovieConfig, quiet: bool, cluster: str | None = None, retries: int = 2, force: bool = False
+) -> None:
+    echo: Callable[[str], None] = (lambda s: None) if quiet else (lambda s: click.echo(s, err=True))
     movie = build_movie(cfg, echo)
     out = Path(cfg.output["directory"])
     if cfg.output["rib_only"]:
@@ -420,8 +490,7 @@ def _run(cfg: MovieConfig, quiet: bool, cluster: str | None = None, retries: int
     if cluster is not None:  # the farm renders; the loop below then finds every frame done
         from lichtspiel import farm
 
-        failed = farm.render_movie(cfg, movie, cluster, retries=retries, force=force,
-                                   quiet=quiet)
+        failed = farm.render_movie(cfg, movie, cluster, retries=retries, force=force, quiet=quiet)
         if failed:
             click.echo(f"lichtspiel: no video: {failed} frame(s) failed", err=True)
             sys.exit(failed)
@@ -434,8 +503,10 @@ def _run(cfg: MovieConfig, quiet: bool, cluster: str | None = None, retries: int
     wall = time.perf_counter() - t0
     if bar.rendered:
         rate = 60.0 * bar.rendered / wall
-        echo(f"{bar.rendered} frames rendered in {wall:.1f} s ({rate:.1f} frames/minute), "
-             f"{bar.skipped} already done")
+        echo(
+            f"{bar.rendered} frames rendered in {wall:.1f} s ({rate:.1f} frames/minute), "
+            f"{bar.skipped} already done"
+        )
     else:
         echo(f"all {bar.skipped} frames were already done")
     if cfg.output["video"]:
@@ -443,8 +514,9 @@ def _run(cfg: MovieConfig, quiet: bool, cluster: str | None = None, retries: int
         frames = [movie.frame_path(i) for i in range(movie.n_frames)]
         vbar = _FrameBar(len(frames), "encoding", not quiet)
         try:
-            assemble_video(frames, video, fps=cfg.output["fps"],
-                           progress=lambda i: vbar.step(frames[i].name))
+            assemble_video(
+                frames, video, fps=cfg.output["fps"], progress=lambda i: vbar.step(frames[i].name)
+            )
         finally:
             vbar.close()
         echo(f"video: {video} ({movie.n_frames} frames at {cfg.output['fps']} fps)")
@@ -467,23 +539,47 @@ def _guard(fn: Callable[[], None]) -> None:
 
 @click.command("movie")
 @click.argument("config", type=click.Path(dir_okay=False), required=False)
-@click.option("--defaults", is_flag=True,
-              help="Print every configuration key with its default (a TOML file) and exit.")
-@click.option("--rib-only", is_flag=True,
-              help="Write the frames' RIB (and shader sources) instead of rendering.")
+@click.option(
+    "--defaults",
+    is_flag=True,
+    help="Print every configuration key with its default (a TOML file) and exit.",
+)
+@click.option(
+    "--rib-only",
+    is_flag=True,
+    help="Write the frames' RIB (and shader sources) instead of rendering.",
+)
 @click.option("-o", "--output", default=None, help="Output folder (overrides output.directory).")
-@click.option("--frames", type=int, default=None,
-              help="Number of frames (overrides output.frames).")
+@click.option(
+    "--frames", type=int, default=None, help="Number of frames (overrides output.frames)."
+)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars or messages.")
-@click.option("--cluster", default=None, metavar="SPEC",
-              help="Render on Dask, a task per frame: local[:N], tcp://HOST:PORT, "
-                   "slurm|pbs|sge[:JOBS]; the exit status counts failed frames.")
-@click.option("--retries", type=click.IntRange(0), default=2, show_default=True,
-              help="With --cluster: tries again for a frame whose worker died.")
+@click.option(
+    "--cluster",
+    default=None,
+    metavar="SPEC",
+    help="Render on Dask, a task per frame: local[:N], tcp://HOST:PORT, "
+    "slurm|pbs|sge[:JOBS]; the exit status counts failed frames.",
+)
+@click.option(
+    "--retries",
+    type=click.IntRange(0),
+    default=2,
+    show_default=True,
+    help="With --cluster: tries again for a frame whose worker died.",
+)
 @click.option("--force", is_flag=True, help="With --cluster: render every frame again.")
-def movie_cmd(config: str | None, defaults: bool, rib_only: bool, output: str | None,
-              frames: int | None, quiet: bool, cluster: str | None, retries: int,
-              force: bool) -> None:
+def movie_cmd(
+    config: str | None,
+    defaults: bool,
+    rib_only: bool,
+    output: str | None,
+    frames: int | None,
+    quiet: bool,
+    cluster: str | None,
+    retries: int,
+    force: bool,
+) -> None:
     """Render the movie described by the TOML file CONFIG.
 
     Frames go to DIRECTORY/frames as PNG, each written under a temporary
@@ -496,8 +592,9 @@ def movie_cmd(config: str | None, defaults: bool, rib_only: bool, output: str | 
         click.echo(defaults_toml(), nl=False)
         return
     if config is None:
-        raise click.UsageError("give the movie's CONFIG.toml (lichtspiel movie --defaults "
-                               "prints one to start from)")
+        raise click.UsageError(
+            "give the movie's CONFIG.toml (lichtspiel movie --defaults prints one to start from)"
+        )
 
     def go() -> None:
         cfg = load_config(config)
@@ -537,21 +634,26 @@ DEMO_FULL: dict[str, Any] = {
 
 
 @click.command("demo")
-@click.option("--full", is_flag=True,
-              help="The seed's size: 14000 stars, 768x768, 3x3 samples, 2500 frames "
-                   "(about a minute of CPU per frame: most of a day on two cores).")
+@click.option(
+    "--full",
+    is_flag=True,
+    help="The seed's size: 14000 stars, 768x768, 3x3 samples, 2500 frames "
+    "(about a minute of CPU per frame: most of a day on two cores).",
+)
 @click.option("-o", "--output", default=None, help="Output folder [default: lichtspiel-demo].")
 @click.option("--frames", type=int, default=None, help="Number of frames.")
 @click.option("--rib-only", is_flag=True, help="Write RIB instead of rendering.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bars or messages.")
-def demo_cmd(full: bool, output: str | None, frames: int | None, rib_only: bool,
-             quiet: bool) -> None:
+def demo_cmd(
+    full: bool, output: str | None, frames: int | None, rib_only: bool, quiet: bool
+) -> None:
     """Simulate a galaxy merger and make a short movie of it.
 
     Without --full: 6000 stars, 100 frames at 320x320 (a few minutes on
     two cores). Output in lichtspiel-demo/ (frames/ and movie.mp4); a
     re-run keeps the frames already rendered.
     """
+
     def go() -> None:
         data = {k: dict(v) for k, v in (DEMO_FULL if full else DEMO).items()}
         if output is not None:

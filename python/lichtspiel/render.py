@@ -113,8 +113,9 @@ def render_file(
     c = None if crop is None else (float(crop[0]), float(crop[1]), float(crop[2]), float(crop[3]))
     if crop is not None and len(crop) != 4:
         raise ValueError("crop takes four numbers: xmin xmax ymin ymax")
-    raw, errors = _core.render_file(os.fspath(path), threads, c, resolution, allow_procedurals,
-                                    progress)
+    raw, errors = _core.render_file(
+        os.fspath(path), threads, c, resolution, allow_procedurals, progress
+    )
     frames = [
         Frame(
             number=f["number"],

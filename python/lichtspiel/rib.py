@@ -79,8 +79,9 @@ class CheckResult:
         return self.error_count == 0
 
 
-def check(path: str | os.PathLike[str], progress: Progress | None = None,
-          max_errors: int = 1000) -> CheckResult:
+def check(
+    path: str | os.PathLike[str], progress: Progress | None = None, max_errors: int = 1000
+) -> CheckResult:
     """Read a RIB file (ASCII, binary or gzip) and report every error.
 
     Parameters
@@ -97,9 +98,15 @@ def check(path: str | os.PathLike[str], progress: Progress | None = None,
     return CheckResult(p, n, errors, count)
 
 
-def cat(src: str | os.PathLike[str], dst: str | os.PathLike[str], *, binary: bool = False,
-        gzip: bool = False, progress: Progress | None = None,
-        max_errors: int = 1000) -> CheckResult:
+def cat(
+    src: str | os.PathLike[str],
+    dst: str | os.PathLike[str],
+    *,
+    binary: bool = False,
+    gzip: bool = False,
+    progress: Progress | None = None,
+    max_errors: int = 1000,
+) -> CheckResult:
     """Rewrite a RIB file in normal form, like ``catrib``.
 
     The output is ASCII indented by block, or the binary encoding, optionally

@@ -93,8 +93,10 @@ def shade(
     4.0
     """
     g = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in globals.items()}
-    p = {k: (list(map(float, v)) if isinstance(v, Sequence) and not isinstance(v, str) else v)
-         for k, v in (params or {}).items()}
+    p = {
+        k: (list(map(float, v)) if isinstance(v, Sequence) and not isinstance(v, str) else v)
+        for k, v in (params or {}).items()
+    }
     ls = [(name, dict(lp) if lp is not None else None) for name, lp in lights]
     out = _core.shade_points(shader, g, p, ls, grid, threads)
     return {k: np.asarray(v) for k, v in out.items()}

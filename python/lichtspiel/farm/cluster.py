@@ -73,8 +73,10 @@ def parse_spec(spec: str) -> ClusterSpec:
         return ClusterSpec("address", address=s)
     m = re.fullmatch(r"(local|slurm|pbs|sge)(?::(\d+))?", s)
     if not m:
-        raise LichtspielError(f"--cluster {spec!r}: expected local[:N], tcp://HOST:PORT, "
-                              "slurm[:JOBS], pbs[:JOBS] or sge[:JOBS]")
+        raise LichtspielError(
+            f"--cluster {spec!r}: expected local[:N], tcp://HOST:PORT, "
+            "slurm[:JOBS], pbs[:JOBS] or sge[:JOBS]"
+        )
     count = int(m.group(2)) if m.group(2) else 0
     if m.group(2) and count < 1:
         raise LichtspielError(f"--cluster {spec!r}: the count must be at least 1")
@@ -91,14 +93,16 @@ def _package_root() -> str:
 
 def _pythonpath() -> str:
     """PYTHONPATH for workers: this lichtspiel first, then the caller's."""
-    parts = [_package_root()] + [os.path.abspath(p) for p in
-                                 os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    parts = [_package_root()] + [
+        os.path.abspath(p) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p
+    ]
     return os.pathsep.join(dict.fromkeys(parts))
 
 
 @contextmanager
-def open_cluster(spec: str | ClusterSpec, *, dashboard: bool = True,
-                 settings: Mapping[str, Any] | None = None) -> Iterator[Any]:
+def open_cluster(
+    spec: str | ClusterSpec, *, dashboard: bool = True, settings: Mapping[str, Any] | None = None
+) -> Iterator[Any]:
     """A `distributed.Client` on the cluster ``spec`` names, closed (and a
     cluster this opened shut down) on exit."""
     cs = parse_spec(spec) if isinstance(spec, str) else spec
@@ -112,8 +116,7 @@ def open_cluster(spec: str | ClusterSpec, *, dashboard: bool = True,
         try:
             client = Client(cs.address, timeout="10s")
         except (OSError, TimeoutError) as e:
-            raise LichtspielError(f"cannot reach the Dask scheduler at {cs.address}: {e}") \
-                from None
+            raise LichtspielError(f"cannot reach the Dask scheduler at {cs.address}: {e}") from None
         with client:
             yield client
         return
@@ -123,9 +126,13 @@ def open_cluster(spec: str | ClusterSpec, *, dashboard: bool = True,
             # address printed is the one in use.
             warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)
             cluster: Any = LocalCluster(
-                n_workers=cs.count, threads_per_worker=1, processes=True,
-                silence_logs=logging.CRITICAL, dashboard_address=":8787" if dashboard else None,
-                env={"PYTHONPATH": _pythonpath()})
+                n_workers=cs.count,
+                threads_per_worker=1,
+                processes=True,
+                silence_logs=logging.CRITICAL,
+                dashboard_address=":8787" if dashboard else None,
+                env={"PYTHONPATH": _pythonpath()},
+            )
     else:
         cluster = _jobqueue(cs, settings or {})
     with cluster, Client(cluster) as client:
@@ -136,8 +143,9 @@ def _jobqueue(cs: ClusterSpec, settings: Mapping[str, Any]) -> Any:
     try:
         import dask_jobqueue
     except ImportError:
-        raise LichtspielError(f"--cluster {cs.kind} needs dask-jobqueue: "
-                              "pip install 'lichtspiel[cluster]'") from None
+        raise LichtspielError(
+            f"--cluster {cs.kind} needs dask-jobqueue: pip install 'lichtspiel[cluster]'"
+        ) from None
     cls = getattr(dask_jobqueue, _JOBQUEUE[cs.kind])
     kw = dict(settings)
     prologue = list(kw.pop("job_script_prologue", []))
@@ -152,8 +160,9 @@ def _jobqueue(cs: ClusterSpec, settings: Mapping[str, Any]) -> Any:
     try:
         cluster = cls(job_script_prologue=prologue, silence_logs=logging.CRITICAL, **kw)
     except (ValueError, TypeError) as e:
-        raise LichtspielError(f"--cluster {cs.kind}: {e} (set queue, cores, memory and "
-                              f"walltime in the jobqueue.{cs.kind} Dask configuration)") \
-            from None
+        raise LichtspielError(
+            f"--cluster {cs.kind}: {e} (set queue, cores, memory and "
+            f"walltime in the jobqueue.{cs.kind} Dask configuration)"
+        ) from None
     cluster.scale(jobs=cs.count)
     return cluster

@@ -52,23 +52,31 @@ class FarmConsole:
 
     def dashboard(self, client: Any) -> None:
         info = client.scheduler_info()
-        where = (client.dashboard_link if "dashboard" in info.get("services", {})
-                 else "none (pip install 'lichtspiel[cluster]' for it)")
-        self.echo(f"cluster: {client.scheduler.address}, {len(info['workers'])} workers so far; "
-                  f"dashboard: {where}")
+        where = (
+            client.dashboard_link
+            if "dashboard" in info.get("services", {})
+            else "none (pip install 'lichtspiel[cluster]' for it)"
+        )
+        self.echo(
+            f"cluster: {client.scheduler.address}, {len(info['workers'])} workers so far; "
+            f"dashboard: {where}"
+        )
 
     def start(self, todo: int, kept: int) -> None:
         self._total = todo
         self.echo(f"{todo} frames to render, {kept} already done")
         if not self.quiet and todo and sys.stderr.isatty():
-            self._bar = click.progressbar(length=todo, label="rendering", file=sys.stderr,
-                                          show_eta=True, show_pos=True)
+            self._bar = click.progressbar(
+                length=todo, label="rendering", file=sys.stderr, show_eta=True, show_pos=True
+            )
             self._bar.render_progress()
 
     def frame(self, job: FrameJob, out: FrameOutcome) -> None:
         names = ", ".join(os.path.basename(o.path) for o in out.outputs)
-        self.echo(f"frame {job.number} {job.label}: {out.seconds:.2f} s on {out.worker} "
-                  f"({out.host} pid {out.pid}), peak {out.rss_mib:.0f} MiB -> {names}")
+        self.echo(
+            f"frame {job.number} {job.label}: {out.seconds:.2f} s on {out.worker} "
+            f"({out.host} pid {out.pid}), peak {out.rss_mib:.0f} MiB -> {names}"
+        )
         if self._bar is not None:
             self._bar.update(1)
 
@@ -89,24 +97,41 @@ class FarmConsole:
     def summary(self, report: FarmReport) -> None:
         n = len(report.rendered)
         rate = f" ({60.0 * n / report.seconds:.1f} frames/minute)" if n and report.seconds else ""
-        self.echo(f"{n} frames rendered in {report.seconds:.1f} s{rate}, "
-                  f"{len(report.kept)} already done, {len(report.failed)} failed")
+        self.echo(
+            f"{n} frames rendered in {report.seconds:.1f} s{rate}, "
+            f"{len(report.kept)} already done, {len(report.failed)} failed"
+        )
         if report.failed:
             nums = ", ".join(str(f.number) for f in sorted(report.failed, key=lambda f: f.number))
-            self.echo(f"{len(report.failed)} of {report.total} frames failed: {nums}",
-                      always=True)
+            self.echo(f"{len(report.failed)} of {report.total} frames failed: {nums}", always=True)
 
 
-def _run(cluster: str, jobs: Sequence[FrameJob], manifest: Manifest, *, retries: int,
-         force: bool, quiet: bool, settings: Mapping[str, Any] | None = None) -> FarmReport:
+def _run(
+    cluster: str,
+    jobs: Sequence[FrameJob],
+    manifest: Manifest,
+    *,
+    retries: int,
+    force: bool,
+    quiet: bool,
+    settings: Mapping[str, Any] | None = None,
+) -> FarmReport:
     con = FarmConsole(quiet)
     spec = parse_spec(cluster)
     with open_cluster(spec, settings=settings) as client:
         con.dashboard(client)
         try:
-            report = render_jobs(client, jobs, manifest, force=force, retries=retries,
-                                 on_start=con.start, on_frame=con.frame,
-                                 on_failure=con.failure, on_lost=con.lost)
+            report = render_jobs(
+                client,
+                jobs,
+                manifest,
+                force=force,
+                retries=retries,
+                on_start=con.start,
+                on_frame=con.frame,
+                on_failure=con.failure,
+                on_lost=con.lost,
+            )
         finally:
             con.close()
     return report
@@ -124,10 +149,19 @@ def _threads_for(cluster: str, threads: int) -> int:
     return 1
 
 
-def render_ribs(files: Sequence[str], cluster: str, *, retries: int = 2, force: bool = False,
-                threads: int = 0, crop: Sequence[float] | None = None,
-                resolution: tuple[int, int] | None = None, allow_procedurals: bool = False,
-                quiet: bool = False, manifest: str | os.PathLike[str] | None = None) -> int:
+def render_ribs(
+    files: Sequence[str],
+    cluster: str,
+    *,
+    retries: int = 2,
+    force: bool = False,
+    threads: int = 0,
+    crop: Sequence[float] | None = None,
+    resolution: tuple[int, int] | None = None,
+    allow_procedurals: bool = False,
+    quiet: bool = False,
+    manifest: str | os.PathLike[str] | None = None,
+) -> int:
     """Renders RIB ``files`` on ``cluster``, one task each (frame numbers
     follow the order given); returns the exit status, the number of frames
     that failed (at most 100). The manifest defaults to `MANIFEST_NAME` in
@@ -135,8 +169,7 @@ def render_ribs(files: Sequence[str], cluster: str, *, retries: int = 2, force: 
     cwd = os.getcwd()
     jobs: list[FrameJob] = []
     missing: list[FrameFailure] = []
-    c = None if crop is None else (float(crop[0]), float(crop[1]), float(crop[2]),
-                                   float(crop[3]))
+    c = None if crop is None else (float(crop[0]), float(crop[1]), float(crop[2]), float(crop[3]))
     per = _threads_for(cluster, threads)
     for i, f in enumerate(files, start=1):
         path = os.path.abspath(f)
@@ -145,34 +178,47 @@ def render_ribs(files: Sequence[str], cluster: str, *, retries: int = 2, force: 
         except OSError as e:
             missing.append(FrameFailure(i, f, f"cannot read: {e.strerror or e}"))
             continue
-        jobs.append(RibJob(path, i, stamp, path, cwd, per, c, resolution, allow_procedurals,
-                           label=f))
+        jobs.append(
+            RibJob(path, i, stamp, path, cwd, per, c, resolution, allow_procedurals, label=f)
+        )
     man = Manifest.load(manifest if manifest is not None else os.path.join(cwd, MANIFEST_NAME))
     for m in missing:
         click.echo(f"frame {m.number} {m.label}: error: {m.message}", err=True)
-    report = (_run(cluster, jobs, man, retries=retries, force=force, quiet=quiet) if jobs
-              else FarmReport(0))
+    report = (
+        _run(cluster, jobs, man, retries=retries, force=force, quiet=quiet)
+        if jobs
+        else FarmReport(0)
+    )
     report.failed.extend(missing)
     report.total += len(missing)
     FarmConsole(quiet).summary(report)
     return report.exit_status
 
 
-def render_movie(cfg: MovieConfig, movie: Movie, cluster: str, *, retries: int = 2,
-                 force: bool = False, quiet: bool = False,
-                 settings: Mapping[str, Any] | None = None) -> int:
+def render_movie(
+    cfg: MovieConfig,
+    movie: Movie,
+    cluster: str,
+    *,
+    retries: int = 2,
+    force: bool = False,
+    quiet: bool = False,
+    settings: Mapping[str, Any] | None = None,
+) -> int:
     """Renders the frames of ``movie`` (built from ``cfg``) on ``cluster``:
     each worker builds the movie from the configuration itself and renders
     its frames into ``movie.frames_dir``. Returns the number of frames that
     failed (at most 100); the caller assembles the video when it is 0."""
     frames = movie.frames_dir
     frames.mkdir(parents=True, exist_ok=True)
-    jobs: list[FrameJob] = list(movie_jobs(cfg, frames, movie.n_frames,
-                                           _threads_for(cluster, movie.threads)))
+    jobs: list[FrameJob] = list(
+        movie_jobs(cfg, frames, movie.n_frames, _threads_for(cluster, movie.threads))
+    )
     man = Manifest.load(frames / MANIFEST_NAME)
     try:
-        report = _run(cluster, jobs, man, retries=retries, force=force, quiet=quiet,
-                      settings=settings)
+        report = _run(
+            cluster, jobs, man, retries=retries, force=force, quiet=quiet, settings=settings
+        )
     finally:
         for d in Path(frames).glob(".farm-*"):
             shutil.rmtree(d, ignore_errors=True)

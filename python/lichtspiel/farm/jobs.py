@@ -37,8 +37,16 @@ if TYPE_CHECKING:
     from lichtspiel.movie import Movie
     from lichtspiel.movie_cli import MovieConfig
 
-__all__ = ["FrameJob", "FrameOutcome", "MovieJob", "RibJob", "movie_jobs", "movie_stamp",
-           "rib_stamp", "run_job"]
+__all__ = [
+    "FrameJob",
+    "FrameOutcome",
+    "MovieJob",
+    "RibJob",
+    "movie_jobs",
+    "movie_stamp",
+    "rib_stamp",
+    "run_job",
+]
 
 
 class FrameJob(Protocol):
@@ -99,8 +107,17 @@ def run_job(job: FrameJob) -> FrameOutcome:
         outputs = tuple(OutputRecord(p, *file_digest(p)) for p in written)
     except (LichtspielError, OSError) as e:
         error = _describe(e)
-    return FrameOutcome(job.key, job.number, outputs, time.perf_counter() - t0,
-                        _worker_address(), socket.gethostname(), os.getpid(), _rss_mib(), error)
+    return FrameOutcome(
+        job.key,
+        job.number,
+        outputs,
+        time.perf_counter() - t0,
+        _worker_address(),
+        socket.gethostname(),
+        os.getpid(),
+        _rss_mib(),
+        error,
+    )
 
 
 def _describe(e: BaseException) -> str:
@@ -159,18 +176,23 @@ class RibJob:
         from lichtspiel import render
 
         with _in_folder(self.cwd):
-            result = render.render_file(self.rib, threads=self.threads, crop=self.crop,
-                                        resolution=self.resolution,
-                                        allow_procedurals=self.allow_procedurals)
+            result = render.render_file(
+                self.rib,
+                threads=self.threads,
+                crop=self.crop,
+                resolution=self.resolution,
+                allow_procedurals=self.allow_procedurals,
+            )
         if result.errors:
             more = f" (and {len(result.errors) - 3} more)" if len(result.errors) > 3 else ""
-            raise LichtspielError("the renderer reported: " + "; ".join(result.errors[:3])
-                                  + more)
-        names = [d["name"] for f in result.frames for d in f.displays
-                 if d.get("type") != "framebuffer"]
+            raise LichtspielError("the renderer reported: " + "; ".join(result.errors[:3]) + more)
+        names = [
+            d["name"] for f in result.frames for d in f.displays if d.get("type") != "framebuffer"
+        ]
         if not names:
-            raise LichtspielError("the RIB renders no image file (no frame or only "
-                                  "framebuffer displays)")
+            raise LichtspielError(
+                "the RIB renders no image file (no frame or only framebuffer displays)"
+            )
         return [os.path.join(self.cwd, n) for n in dict.fromkeys(names)]
 
 
@@ -182,8 +204,7 @@ def movie_stamp(cfg: MovieConfig) -> str:
     frames (not the video settings, the output folder or the threads)."""
     out = {k: v for k, v in cfg.output.items() if k in ("frames",)}
     rnd = {k: v for k, v in cfg.render.items() if k != "threads"}
-    text = json.dumps([cfg.input, out, rnd, cfg.look, cfg.camera], sort_keys=True,
-                      default=repr)
+    text = json.dumps([cfg.input, out, rnd, cfg.look, cfg.camera], sort_keys=True, default=repr)
     return "movie " + hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -231,8 +252,14 @@ class MovieJob:
         movie = _MOVIES.get(cache)
         if movie is None:
             out = dict(self.config.output, directory=os.fspath(scratch))
-            cfg = MovieConfig(self.config.source, self.config.input, out, self.config.render,
-                              self.config.look, self.config.camera)
+            cfg = MovieConfig(
+                self.config.source,
+                self.config.input,
+                out,
+                self.config.render,
+                self.config.look,
+                self.config.camera,
+            )
             _MOVIES.clear()
             with _in_folder(self.cwd):
                 movie = build_movie(cfg, lambda s: None)
@@ -241,14 +268,25 @@ class MovieJob:
         return movie
 
 
-def movie_jobs(cfg: MovieConfig, frames_dir: str | os.PathLike[str], n_frames: int,
-               threads: int = 0) -> list[MovieJob]:
+def movie_jobs(
+    cfg: MovieConfig, frames_dir: str | os.PathLike[str], n_frames: int, threads: int = 0
+) -> list[MovieJob]:
     """A job for each of the ``n_frames`` frames of the movie ``cfg``
     describes, writing ``frames_dir/frame_NNNNN.png`` (numbered from 1, as
     `lichtspiel.movie.Movie.frame_path`)."""
     stamp = movie_stamp(cfg)
     folder = Path(frames_dir).absolute()
-    return [MovieJob(f"frame_{i + 1:05d}.png", i + 1, stamp, cfg, i,
-                     os.fspath(folder / f"frame_{i + 1:05d}.png"), threads,
-                     label=f"frame_{i + 1:05d}.png", cwd=os.getcwd())
-            for i in range(n_frames)]
+    return [
+        MovieJob(
+            f"frame_{i + 1:05d}.png",
+            i + 1,
+            stamp,
+            cfg,
+            i,
+            os.fspath(folder / f"frame_{i + 1:05d}.png"),
+            threads,
+            label=f"frame_{i + 1:05d}.png",
+            cwd=os.getcwd(),
+        )
+        for i in range(n_frames)
+    ]

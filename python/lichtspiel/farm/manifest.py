@@ -85,11 +85,20 @@ class FrameRecord:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> FrameRecord:
-        outs = tuple(OutputRecord(str(o["path"]), int(o["size"]), str(o["sha256"]))
-                     for o in d["outputs"])
-        return cls(int(d["number"]), str(d["stamp"]), outs, float(d["seconds"]),
-                   str(d["worker"]), str(d["host"]), int(d["pid"]), float(d["rss_mib"]),
-                   str(d.get("finished", "")))
+        outs = tuple(
+            OutputRecord(str(o["path"]), int(o["size"]), str(o["sha256"])) for o in d["outputs"]
+        )
+        return cls(
+            int(d["number"]),
+            str(d["stamp"]),
+            outs,
+            float(d["seconds"]),
+            str(d["worker"]),
+            str(d["host"]),
+            int(d["pid"]),
+            float(d["rss_mib"]),
+            str(d.get("finished", "")),
+        )
 
 
 @dataclass
@@ -114,16 +123,21 @@ class Manifest:
                 raise ValueError(f"version {data.get('version')!r}, expected {_VERSION}")
             frames = {str(k): FrameRecord.from_json(v) for k, v in data["frames"].items()}
         except (ValueError, KeyError, TypeError, AttributeError) as e:
-            raise LichtspielError(f"{p}: not a lichtspiel farm manifest ({e}); "
-                                  "remove it or use --force") from None
+            raise LichtspielError(
+                f"{p}: not a lichtspiel farm manifest ({e}); remove it or use --force"
+            ) from None
         return cls(p, frames)
 
     def done(self, key: str, stamp: str) -> bool:
         """Whether frame ``key`` is recorded for this ``stamp`` and every
         output it wrote is on disk with its recorded size and checksum."""
         rec = self.frames.get(key)
-        return (rec is not None and rec.stamp == stamp and bool(rec.outputs)
-                and all(o.intact() for o in rec.outputs))
+        return (
+            rec is not None
+            and rec.stamp == stamp
+            and bool(rec.outputs)
+            and all(o.intact() for o in rec.outputs)
+        )
 
     def record(self, key: str, rec: FrameRecord) -> None:
         self.frames[key] = rec
@@ -134,8 +148,10 @@ class Manifest:
     def save(self) -> None:
         """Writes the manifest atomically (temporary file, fsync, rename)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        data = {"version": _VERSION,
-                "frames": {k: v.to_json() for k, v in sorted(self.frames.items())}}
+        data = {
+            "version": _VERSION,
+            "frames": {k: v.to_json() for k, v in sorted(self.frames.items())},
+        }
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
         try:
             with open(tmp, "w") as f:

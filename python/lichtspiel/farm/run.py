@@ -58,12 +58,18 @@ class FarmReport:
         return min(len(self.failed), MAX_EXIT_STATUS)
 
 
-def render_jobs(client: Any, jobs: Sequence[FrameJob], manifest: Manifest, *,
-                force: bool = False, retries: int = 2,
-                on_start: Callable[[int, int], None] | None = None,
-                on_frame: Callable[[FrameJob, FrameOutcome], None] | None = None,
-                on_failure: Callable[[FrameFailure], None] | None = None,
-                on_lost: Callable[[str, list[int]], None] | None = None) -> FarmReport:
+def render_jobs(
+    client: Any,
+    jobs: Sequence[FrameJob],
+    manifest: Manifest,
+    *,
+    force: bool = False,
+    retries: int = 2,
+    on_start: Callable[[int, int], None] | None = None,
+    on_frame: Callable[[FrameJob, FrameOutcome], None] | None = None,
+    on_failure: Callable[[FrameFailure], None] | None = None,
+    on_lost: Callable[[str, list[int]], None] | None = None,
+) -> FarmReport:
     """Renders on ``client``'s cluster the ``jobs`` the manifest does not
     record as finished (all of them with ``force``).
 
@@ -98,17 +104,25 @@ def render_jobs(client: Any, jobs: Sequence[FrameJob], manifest: Manifest, *,
 
     def submit(j: FrameJob) -> Any:
         tries[j.key] = tries.get(j.key, 0) + 1
-        return client.submit(run_job, j, key=f"lichtspiel-frame-{j.number}-try{tries[j.key]}"
-                             f"-{os.getpid()}-{time.monotonic_ns()}",
-                             pure=False, priority=-j.number)
+        return client.submit(
+            run_job,
+            j,
+            key=f"lichtspiel-frame-{j.number}-try{tries[j.key]}"
+            f"-{os.getpid()}-{time.monotonic_ns()}",
+            pure=False,
+            priority=-j.number,
+        )
 
     lost: queue.SimpleQueue[tuple[str, list[str]]] = queue.SimpleQueue()
 
     def worker_events(event: tuple[float, Any]) -> None:
         # On the client's event loop thread: hand over to the loop below.
         msg = event[1]
-        if (isinstance(msg, dict) and msg.get("action") == "remove-worker"
-                and not msg.get("expected")):
+        if (
+            isinstance(msg, dict)
+            and msg.get("action") == "remove-worker"
+            and not msg.get("expected")
+        ):
             lost.put((str(msg.get("worker")), [str(k) for k in msg.get("processing-tasks", [])]))
 
     def report_lost() -> None:
@@ -169,8 +183,9 @@ def render_jobs(client: Any, jobs: Sequence[FrameJob], manifest: Manifest, *,
     return report
 
 
-def _fail(report: FarmReport, f: FrameFailure,
-          on_failure: Callable[[FrameFailure], None] | None) -> None:
+def _fail(
+    report: FarmReport, f: FrameFailure, on_failure: Callable[[FrameFailure], None] | None
+) -> None:
     report.failed.append(f)
     if on_failure is not None:
         on_failure(f)
@@ -178,8 +193,17 @@ def _fail(report: FarmReport, f: FrameFailure,
 
 def _record(job: FrameJob, out: FrameOutcome) -> FrameRecord:
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    return FrameRecord(job.number, job.stamp, out.outputs, out.seconds, out.worker, out.host,
-                       out.pid, out.rss_mib, now)
+    return FrameRecord(
+        job.number,
+        job.stamp,
+        out.outputs,
+        out.seconds,
+        out.worker,
+        out.host,
+        out.pid,
+        out.rss_mib,
+        now,
+    )
 
 
 def _clean_temporaries(done: Sequence[FrameOutcome]) -> None:

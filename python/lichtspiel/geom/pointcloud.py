@@ -94,9 +94,7 @@ def _numbers(lines: list[str], path: str, first_line: int) -> FloatArray:
         if width < 0:
             width = len(row)
         elif len(row) != width:
-            raise ValueError(
-                f"{path}:{first_line + i}: expected {width} numbers, found {len(row)}"
-            )
+            raise ValueError(f"{path}:{first_line + i}: expected {width} numbers, found {len(row)}")
         rows.append(row)
     if not rows:
         return np.zeros((0, 3))
@@ -183,9 +181,7 @@ def _pick(table: Any, names: list[str], path: str) -> PointCloud:
     if all(c in names for c in ("nx", "ny", "nz")):
         nrm = np.stack([np.asarray(table[c], dtype=np.float64) for c in ("nx", "ny", "nz")], 1)
     elif all(c in names for c in ("normal_x", "normal_y", "normal_z")):
-        nrm = np.stack(
-            [np.asarray(table[f"normal_{c}"], dtype=np.float64) for c in "xyz"], axis=1
-        )
+        nrm = np.stack([np.asarray(table[f"normal_{c}"], dtype=np.float64) for c in "xyz"], axis=1)
     return PointCloud(np.ascontiguousarray(pts), None if nrm is None else np.ascontiguousarray(nrm))
 
 

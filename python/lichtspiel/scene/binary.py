@@ -66,7 +66,7 @@ def _int(v: int) -> bytes:
     # Smallest width, as the Rust writer chooses (0x80 + bytes - 1).
     for n in (1, 2, 3, 4):
         if -(1 << (8 * n - 1)) <= v < (1 << (8 * n - 1)):
-            return bytes([0x80 + n - 1]) + v.to_bytes(4, "big", signed=True)[4 - n:]
+            return bytes([0x80 + n - 1]) + v.to_bytes(4, "big", signed=True)[4 - n :]
     raise ValueError(f"integer {v} does not fit 32 bits")
 
 

@@ -109,8 +109,7 @@ class Camera:
         """Pixels per unit of ``x / z`` in camera space (the focal length in pixels)."""
         return 0.5 * min(resolution) / math.tan(math.radians(self.fov) / 2)
 
-    def project(self, points: npt.ArrayLike,
-                resolution: tuple[int, int]) -> tuple[Array, Array]:
+    def project(self, points: npt.ArrayLike, resolution: tuple[int, int]) -> tuple[Array, Array]:
         """Raster positions ``(N, 2)`` (x right, y down, pixel centres at
         half-integers) and camera depths ``(N,)`` of world points.
 
@@ -196,7 +195,7 @@ class Orbit(CameraPath):
         e2 = np.cross(a, e1)
         phi = math.radians(self.azimuth + 360.0 * self.turns * u)
         el = math.radians(self.elevation)
-        d = (math.cos(el) * (math.cos(phi) * e1 + math.sin(phi) * e2) + math.sin(el) * a)
+        d = math.cos(el) * (math.cos(phi) * e1 + math.sin(phi) * e2) + math.sin(el) * a
         c = np.asarray(self.centre if self.centre is not None else (0.0, 0.0, 0.0), np.float64)
         dist = self.distance
         if self.end_distance is not None:
@@ -235,8 +234,13 @@ def _catmull_rom(keys: Array, times: Array, u: float) -> Array:
 
     m0, m1 = tangent(k), tangent(k + 1)
     s2, s3 = s * s, s * s * s
-    return np.asarray((2 * s3 - 3 * s2 + 1) * keys[k] + (s3 - 2 * s2 + s) * h * m0
-                      + (3 * s2 - 2 * s3) * keys[k + 1] + (s3 - s2) * h * m1, np.float64)
+    return np.asarray(
+        (2 * s3 - 3 * s2 + 1) * keys[k]
+        + (s3 - 2 * s2 + s) * h * m0
+        + (3 * s2 - 2 * s3) * keys[k + 1]
+        + (s3 - s2) * h * m1,
+        np.float64,
+    )
 
 
 @dataclass
@@ -286,13 +290,17 @@ class Follow(CameraPath):
         mask = np.ones(len(state.ids), bool)
         if self.galaxy is not None:
             if self.galaxy_column not in attrs:
-                raise SceneError(f"camera follow: the snapshots have no column "
-                                 f"{self.galaxy_column!r} to tell galaxies apart "
-                                 f"(have: {', '.join(sorted(attrs)) or 'none'})")
+                raise SceneError(
+                    f"camera follow: the snapshots have no column "
+                    f"{self.galaxy_column!r} to tell galaxies apart "
+                    f"(have: {', '.join(sorted(attrs)) or 'none'})"
+                )
             mask = np.asarray(attrs[self.galaxy_column]) == self.galaxy
             if not mask.any():
-                raise SceneError(f"camera follow: no particle of galaxy {self.galaxy} "
-                                 f"in column {self.galaxy_column!r}")
+                raise SceneError(
+                    f"camera follow: no particle of galaxy {self.galaxy} "
+                    f"in column {self.galaxy_column!r}"
+                )
         return centre_of_mass(state, mask)
 
     def probes(self) -> int:

@@ -45,30 +45,33 @@ from lichtspiel.scene.look import PALETTES, StarLook, Stars
 __all__ = ["STAR_SHADERS", "FrameInfo", "FrameWriter", "RenderSettings"]
 
 #: The shaders the look uses (all shipped with lichtspiel).
-STAR_SHADERS = ("star_surface", "star_prominence", "star_prominence_disp", "star_glow",
-                "constant")
+STAR_SHADERS = ("star_surface", "star_prominence", "star_prominence_disp", "star_glow", "constant")
 
 # Object handles of the prototypes in the header archive.
 _STAR, _PROMINENCE, _GLOW = 1, 2, 3
-
 
 
 def _instances(handle: int, colored: bool) -> RequestTemplate:
     """Per-star requests instancing prototype ``handle``; the glow shader
     ignores Cs, so its layer needs no Color."""
     color: list[tuple[str, tuple[Floats]]] = [("Color", (Floats("c", 3),))] if colored else []
-    return RequestTemplate([
-        ("AttributeBegin", ()),
-        ("Translate", (Num("x"), Num("y"), Num("z"))),
-        ("Scale", (Num("r"), Num("r"), Num("r"))),
-        *color,
-        ("ObjectInstance", (handle,)),
-        ("AttributeEnd", ()),
-    ])
+    return RequestTemplate(
+        [
+            ("AttributeBegin", ()),
+            ("Translate", (Num("x"), Num("y"), Num("z"))),
+            ("Scale", (Num("r"), Num("r"), Num("r"))),
+            *color,
+            ("ObjectInstance", (handle,)),
+            ("AttributeEnd", ()),
+        ]
+    )
 
 
-_LAYERS = {_STAR: _instances(_STAR, True), _PROMINENCE: _instances(_PROMINENCE, True),
-           _GLOW: _instances(_GLOW, False)}
+_LAYERS = {
+    _STAR: _instances(_STAR, True),
+    _PROMINENCE: _instances(_PROMINENCE, True),
+    _GLOW: _instances(_GLOW, False),
+}
 
 # Smallest on-screen diameter of a star drawn as a point (pixels).
 _MIN_POINT_PIXELS = 1.5
@@ -124,8 +127,13 @@ class FrameWriter:
         in ``shaders/`` beside them, for other renderers.
     """
 
-    def __init__(self, directory: str | os.PathLike[str], look: StarLook,
-                 settings: RenderSettings, portable: bool = False) -> None:
+    def __init__(
+        self,
+        directory: str | os.PathLike[str],
+        look: StarLook,
+        settings: RenderSettings,
+        portable: bool = False,
+    ) -> None:
         self.directory = Path(directory)
         self.look = look
         self.settings = settings
@@ -184,19 +192,23 @@ class FrameWriter:
             return
         diff = stars.positions - np.asarray(camera.position, np.float64)
         d2 = np.einsum("ij,ij->i", diff, diff)
-        reach = stars.radii * (self.look.prominence_scale * _DISPLACEMENT_REACH
-                               if self.look.prominence else 1.0)
+        reach = stars.radii * (
+            self.look.prominence_scale * _DISPLACEMENT_REACH if self.look.prominence else 1.0
+        )
         inside = np.flatnonzero(d2 < reach.astype(np.float64) ** 2)
         d = np.sqrt(d2)
         if len(inside):
             i = int(inside[np.argmin(d[inside])])
             p = ", ".join(f"{v:g}" for v in stars.positions[i])
             cam = ", ".join(f"{v:g}" for v in camera.position)
-            raise SceneError(f"the camera at ({cam}) is inside star {int(stars.ids[i])} "
-                             f"at ({p}) of radius {float(reach[i]):g}; move the camera")
+            raise SceneError(
+                f"the camera at ({cam}) is inside star {int(stars.ids[i])} "
+                f"at ({p}) of radius {float(reach[i]):g}; move the camera"
+            )
 
-    def _visible(self, cam_pos: npt.NDArray[np.float64], reach: npt.NDArray[np.float64],
-                 camera: Camera) -> npt.NDArray[np.bool_]:
+    def _visible(
+        self, cam_pos: npt.NDArray[np.float64], reach: npt.NDArray[np.float64], camera: Camera
+    ) -> npt.NDArray[np.bool_]:
         """Stars whose sphere of radius ``reach`` may overlap the view."""
         w, h = self.settings.resolution
         ty = math.tan(math.radians(camera.fov) / 2) * max(h / w, 1.0)
@@ -207,9 +219,16 @@ class FrameWriter:
             keep &= (a - t * z) / math.sqrt(1 + t * t) < reach
         return np.asarray(keep, np.bool_)
 
-    def write(self, path: str | os.PathLike[str], stars: Stars, camera: Camera,
-              display: str, driver: str = "png", mode: str = "rgb",
-              frame: int = 1) -> FrameInfo:
+    def write(
+        self,
+        path: str | os.PathLike[str],
+        stars: Stars,
+        camera: Camera,
+        display: str,
+        driver: str = "png",
+        mode: str = "rgb",
+        frame: int = 1,
+    ) -> FrameInfo:
         """Writes one frame's RIB to ``path``, showing ``stars`` from ``camera``
         into the display ``display`` (a file name, or any name for the
         ``"framebuffer"`` driver). Raises `SceneError` if the camera is inside
@@ -245,12 +264,23 @@ class FrameWriter:
         finally:
             if tmp.exists():
                 tmp.unlink()
-        return FrameInfo(spheres=int(as_spheres.sum()), points=int(as_points.sum()),
-                         culled=int((~vis).sum()), bytes=size)
+        return FrameInfo(
+            spheres=int(as_spheres.sum()),
+            points=int(as_points.sum()),
+            culled=int((~vis).sum()),
+            bytes=size,
+        )
 
-    def _write_body(self, f: BinaryIO, prologue: Callable[[ri.Ri], None], stars: Stars,
-                    c: npt.NDArray[np.float64], k: float, as_spheres: npt.NDArray[np.bool_],
-                    as_points: npt.NDArray[np.bool_]) -> int:
+    def _write_body(
+        self,
+        f: BinaryIO,
+        prologue: Callable[[ri.Ri], None],
+        stars: Stars,
+        c: npt.NDArray[np.float64],
+        k: float,
+        as_spheres: npt.NDArray[np.bool_],
+        as_points: npt.NDArray[np.bool_],
+    ) -> int:
         look = self.look
         size = f.write(self._rib(prologue))
         sp = np.flatnonzero(as_spheres)
@@ -267,12 +297,14 @@ class FrameWriter:
         for bind, handle in layers if len(sp) else []:
             size += f.write(self._rib(functools.partial(_block, bind=bind)))
             template = _LAYERS[handle]
-            size += template.write(f, len(sp), **({"c": col} if "c" in template.names else {}),
-                                   **cols)
+            size += template.write(
+                f, len(sp), **({"c": col} if "c" in template.names else {}), **cols
+            )
             size += f.write(self._rib(lambda rr: rr.AttributeEnd()))
         if as_points.any():
-            size += f.write(self._rib(lambda rr: self._points(rr, stars, as_points, c, k),
-                                        binary=True))
+            size += f.write(
+                self._rib(lambda rr: self._points(rr, stars, as_points, c, k), binary=True)
+            )
         if len(stars.black_holes):
             size += f.write(self._rib(lambda rr: self._black_holes(rr, stars)))
         size += f.write(self._rib(_epilogue))
@@ -301,8 +333,14 @@ class FrameWriter:
         rr.ShadingRate(look.glow_shading_rate)
         rr.Sides(look.glow_sides)
 
-    def _points(self, rr: ri.Ri, stars: Stars, mask: npt.NDArray[np.bool_],
-                cam: npt.NDArray[np.float64], k: float) -> None:
+    def _points(
+        self,
+        rr: ri.Ri,
+        stars: Stars,
+        mask: npt.NDArray[np.bool_],
+        cam: npt.NDArray[np.float64],
+        k: float,
+    ) -> None:
         look = self.look
         idx = np.flatnonzero(mask)
         p = stars.positions[idx].astype(np.float32)
@@ -313,8 +351,13 @@ class FrameWriter:
         dim = (d_star / w_star) ** 2
         rr.AttributeBegin()
         rr.Surface("constant")
-        rr.Points({ri.P: p, "varying float width": w_star.astype(np.float32),
-                   "varying color Cs": (stars.colors[idx] * dim[:, None]).astype(np.float32)})
+        rr.Points(
+            {
+                ri.P: p,
+                "varying float width": w_star.astype(np.float32),
+                "varying color Cs": (stars.colors[idx] * dim[:, None]).astype(np.float32),
+            }
+        )
         rr.AttributeEnd()
         if look.glow:
             d_glow = 2.0 * stars.radii[idx] * look.glow_scale

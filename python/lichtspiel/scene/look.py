@@ -70,30 +70,60 @@ class Palette:
 #: bulges; "ember" reds and oranges on a black base; "mono" white.
 PALETTES: dict[str, Palette] = {
     "seed": Palette(
-        families={Family.DISK: (0.75, 0.85, 1.0), Family.BULGE: (1.0, 0.8, 0.45),
-                  Family.STARS: (0.6, 0.75, 1.0), Family.GAS: (1.0, 0.5, 0.4),
-                  Family.HALO: (0.7, 0.7, 0.7), Family.BLACK_HOLE: (0.0, 0.0, 0.0)},
-        ramp=[(1.0, 0.45, 0.3), (1.0, 0.7, 0.35), (1.0, 0.95, 0.7), (0.95, 0.95, 1.0),
-              (0.6, 0.75, 1.0)]),
+        families={
+            Family.DISK: (0.75, 0.85, 1.0),
+            Family.BULGE: (1.0, 0.8, 0.45),
+            Family.STARS: (0.6, 0.75, 1.0),
+            Family.GAS: (1.0, 0.5, 0.4),
+            Family.HALO: (0.7, 0.7, 0.7),
+            Family.BLACK_HOLE: (0.0, 0.0, 0.0),
+        },
+        ramp=[
+            (1.0, 0.45, 0.3),
+            (1.0, 0.7, 0.35),
+            (1.0, 0.95, 0.7),
+            (0.95, 0.95, 1.0),
+            (0.6, 0.75, 1.0),
+        ],
+    ),
     "hubble": Palette(
-        families={Family.DISK: (0.55, 0.7, 1.0), Family.BULGE: (1.0, 0.75, 0.35),
-                  Family.STARS: (0.45, 0.6, 1.0), Family.GAS: (1.0, 0.4, 0.55),
-                  Family.HALO: (0.6, 0.6, 0.65), Family.BLACK_HOLE: (0.0, 0.0, 0.0)},
-        ramp=[(1.0, 0.6, 0.25), (1.0, 0.85, 0.6), (0.85, 0.9, 1.0), (0.45, 0.6, 1.0)]),
+        families={
+            Family.DISK: (0.55, 0.7, 1.0),
+            Family.BULGE: (1.0, 0.75, 0.35),
+            Family.STARS: (0.45, 0.6, 1.0),
+            Family.GAS: (1.0, 0.4, 0.55),
+            Family.HALO: (0.6, 0.6, 0.65),
+            Family.BLACK_HOLE: (0.0, 0.0, 0.0),
+        },
+        ramp=[(1.0, 0.6, 0.25), (1.0, 0.85, 0.6), (0.85, 0.9, 1.0), (0.45, 0.6, 1.0)],
+    ),
     "ember": Palette(
-        families={Family.DISK: (1.0, 0.55, 0.25), Family.BULGE: (1.0, 0.3, 0.15),
-                  Family.STARS: (1.0, 0.8, 0.4), Family.GAS: (0.9, 0.2, 0.1),
-                  Family.HALO: (0.5, 0.3, 0.2), Family.BLACK_HOLE: (0.0, 0.0, 0.0)},
+        families={
+            Family.DISK: (1.0, 0.55, 0.25),
+            Family.BULGE: (1.0, 0.3, 0.15),
+            Family.STARS: (1.0, 0.8, 0.4),
+            Family.GAS: (0.9, 0.2, 0.1),
+            Family.HALO: (0.5, 0.3, 0.2),
+            Family.BLACK_HOLE: (0.0, 0.0, 0.0),
+        },
         ramp=[(0.6, 0.1, 0.05), (1.0, 0.35, 0.1), (1.0, 0.7, 0.3), (1.0, 0.95, 0.7)],
-        basecolor=(0.0, 0.0, 0.0)),
-    "mono": Palette(families={f: (1.0, 1.0, 1.0) for f in Family},
-                    ramp=[(0.5, 0.5, 0.5), (1.0, 1.0, 1.0)]),
+        basecolor=(0.0, 0.0, 0.0),
+    ),
+    "mono": Palette(
+        families={f: (1.0, 1.0, 1.0) for f in Family}, ramp=[(0.5, 0.5, 0.5), (1.0, 1.0, 1.0)]
+    ),
 }
 
 _DEFAULT_FAMILIES = ("disk", "bulge", "stars")
 #: Relative sizes by family: bulge stars are older and redder, a little smaller.
-_FAMILY_SIZE = {Family.DISK: 1.0, Family.BULGE: 0.8, Family.STARS: 1.2, Family.GAS: 1.0,
-                Family.HALO: 0.6, Family.BLACK_HOLE: 1.0}
+_FAMILY_SIZE = {
+    Family.DISK: 1.0,
+    Family.BULGE: 0.8,
+    Family.STARS: 1.2,
+    Family.GAS: 1.0,
+    Family.HALO: 0.6,
+    Family.BLACK_HOLE: 1.0,
+}
 
 
 @dataclass(frozen=True)
@@ -107,7 +137,8 @@ class Stars:
     ids: npt.NDArray[np.uint64]
     black_holes: Array = field(default_factory=lambda: np.zeros((0, 3)))
     black_hole_radii: npt.NDArray[np.float32] = field(
-        default_factory=lambda: np.zeros(0, np.float32))
+        default_factory=lambda: np.zeros(0, np.float32)
+    )
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -179,28 +210,55 @@ class StarLook:
     glow_sides: int = 2
     lod_pixels: float = 0.5
     brightness: float = 2.0
-    surface: Mapping[str, float] = field(default_factory=lambda: {
-        "Ka": 1.0, "Kd": 0.2, "frequency": 4.0, "spotfrequency": 9.0, "spotthreshold": 0.62,
-        "spotdarkness": 0.7})
-    prominence_params: Mapping[str, float] = field(default_factory=lambda: {
-        "intensity": 1.2, "falloff": 2.0})
-    displacement: Mapping[str, float] = field(default_factory=lambda: {
-        "Km": 0.15, "frequency": 6.0})
-    glow_params: Mapping[str, float] = field(default_factory=lambda: {
-        "octaves": 5.0, "lacunarity": 3.6, "gain": 0.5, "frequency": 1.0, "offset": 0.4})
+    surface: Mapping[str, float] = field(
+        default_factory=lambda: {
+            "Ka": 1.0,
+            "Kd": 0.2,
+            "frequency": 4.0,
+            "spotfrequency": 9.0,
+            "spotthreshold": 0.62,
+            "spotdarkness": 0.7,
+        }
+    )
+    prominence_params: Mapping[str, float] = field(
+        default_factory=lambda: {"intensity": 1.2, "falloff": 2.0}
+    )
+    displacement: Mapping[str, float] = field(
+        default_factory=lambda: {"Km": 0.15, "frequency": 6.0}
+    )
+    glow_params: Mapping[str, float] = field(
+        default_factory=lambda: {
+            "octaves": 5.0,
+            "lacunarity": 3.6,
+            "gain": 0.5,
+            "frequency": 1.0,
+            "offset": 0.4,
+        }
+    )
 
     def __post_init__(self) -> None:
         if self.palette not in PALETTES:
-            raise SceneError(f"look palette: unknown palette {self.palette!r} "
-                             f"(have: {', '.join(sorted(PALETTES))})")
-        for name in ("radius", "prominence_scale", "glow_scale", "shading_rate",
-                     "glow_shading_rate", "size_spread", "black_hole_radius"):
+            raise SceneError(
+                f"look palette: unknown palette {self.palette!r} "
+                f"(have: {', '.join(sorted(PALETTES))})"
+            )
+        for name in (
+            "radius",
+            "prominence_scale",
+            "glow_scale",
+            "shading_rate",
+            "glow_shading_rate",
+            "size_spread",
+            "black_hole_radius",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and np.isfinite(v)):
                 raise SceneError(f"look {name}: expected a positive number, found {v!r}")
         if not 0 < self.prominence_opacity <= 1:
-            raise SceneError("look prominence_opacity: expected a number in (0, 1], found "
-                             f"{self.prominence_opacity!r}")
+            raise SceneError(
+                "look prominence_opacity: expected a number in (0, 1], found "
+                f"{self.prominence_opacity!r}"
+            )
         if self.glow_sides not in (1, 2):
             raise SceneError(f"look glow_sides: expected 1 or 2, found {self.glow_sides!r}")
         if self.lod_pixels < 0:
@@ -209,8 +267,10 @@ class StarLook:
             try:
                 Family.parse(fam)
             except ValueError:
-                raise SceneError(f"look families: unknown particle family {fam!r} (have: "
-                                 "gas, halo, disk, bulge, stars, black hole)") from None
+                raise SceneError(
+                    f"look families: unknown particle family {fam!r} (have: "
+                    "gas, halo, disk, bulge, stars, black hole)"
+                ) from None
 
     # --- per-star values ---------------------------------------------------
 
@@ -232,8 +292,10 @@ class StarLook:
             raise SceneError(f"look {what}: unknown column {by!r} (have: {have})")
         v = np.asarray(attrs[key], np.float64)
         if v.ndim != 1:
-            raise SceneError(f"look {what}: column {by!r} has {v.ndim} dimensions; "
-                             "a colour or size needs one number per particle")
+            raise SceneError(
+                f"look {what}: column {by!r} has {v.ndim} dimensions; "
+                "a colour or size needs one number per particle"
+            )
         return v
 
     def fit(self, attrs: Mapping[str, Any]) -> StarLook:
@@ -241,18 +303,20 @@ class StarLook:
         values in ``attrs`` (one snapshot's per-particle arrays), so that
         colours and sizes do not flicker from frame to frame."""
         updates: dict[str, tuple[float, float]] = {}
-        for by, rng, what in ((self.color_by, self.color_range, "color_by"),
-                              (self.size_by, self.size_range, "size_by")):
+        for by, rng, what in (
+            (self.color_by, self.color_range, "color_by"),
+            (self.size_by, self.size_range, "size_by"),
+        ):
             if by in ("family", "constant") or rng is not None:
                 continue
             v = self._values(by, attrs, what)
             v = v[np.isfinite(v)]
-            lo, hi = (np.percentile(v, [2, 98]) if len(v) else (0.0, 1.0))
-            updates["color_range" if what == "color_by" else "size_range"] = (float(lo),
-                                                                              float(hi))
+            lo, hi = np.percentile(v, [2, 98]) if len(v) else (0.0, 1.0)
+            updates["color_range" if what == "color_by" else "size_range"] = (float(lo), float(hi))
         if not updates:
             return self
         from dataclasses import replace
+
         return replace(self, **updates)  # type: ignore[arg-type]
 
     def _unit(self, v: Array, rng: tuple[float, float] | None) -> Array:
@@ -261,8 +325,13 @@ class StarLook:
             return np.full(len(v), 0.5)
         return np.asarray(np.clip((v - lo) / (hi - lo), 0.0, 1.0), np.float64)
 
-    def stars(self, ids: npt.NDArray[np.uint64], positions: Array, weights: Array,
-              attrs: Mapping[str, Any]) -> Stars:
+    def stars(
+        self,
+        ids: npt.NDArray[np.uint64],
+        positions: Array,
+        weights: Array,
+        attrs: Mapping[str, Any],
+    ) -> Stars:
         """The stars of one frame (particles, fade weights, per-particle
         arrays including ``family``): colours, radii, and the black holes."""
         n = len(ids)
@@ -276,8 +345,9 @@ class StarLook:
         elif self.color_by == "constant":
             col = np.tile(np.asarray(pal.ramp[-1], np.float32), (n, 1))
         else:
-            col = pal.ramp_colors(self._unit(self._values(self.color_by, attrs, "color_by"),
-                                             self.color_range))
+            col = pal.ramp_colors(
+                self._unit(self._values(self.color_by, attrs, "color_by"), self.color_range)
+            )
         if self.size_by == "family":
             table = np.array([_FAMILY_SIZE[Family(i)] for i in range(6)])
             scale = table[np.clip(family, 0, 5)]
@@ -293,8 +363,11 @@ class StarLook:
         bh = family == int(Family.BLACK_HOLE)
         if not self.draw_black_holes:
             bh[:] = False
-        return Stars(positions=np.asarray(positions[drawn], np.float64), radii=radii[drawn],
-                     colors=colors[drawn], ids=np.asarray(ids[drawn], np.uint64),
-                     black_holes=np.asarray(positions[bh], np.float64),
-                     black_hole_radii=np.full(int(bh.sum()), self.black_hole_radius,
-                                              np.float32))
+        return Stars(
+            positions=np.asarray(positions[drawn], np.float64),
+            radii=radii[drawn],
+            colors=colors[drawn],
+            ids=np.asarray(ids[drawn], np.uint64),
+            black_holes=np.asarray(positions[bh], np.float64),
+            black_hole_radii=np.full(int(bh.sum()), self.black_hole_radius, np.float32),
+        )

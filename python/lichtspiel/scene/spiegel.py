@@ -32,8 +32,9 @@ __all__ = ["gwave_field", "render_gwave", "render_nebula", "render_pointcloud"]
 FloatArray = npt.NDArray[np.float64]
 
 
-def gwave_field(n: int = 96, t: float = 0.0, extent: float = 10.0, omega: float = 2.0,
-                k: float = 2.0) -> FloatArray:
+def gwave_field(
+    n: int = 96, t: float = 0.0, extent: float = 10.0, omega: float = 2.0, k: float = 2.0
+) -> FloatArray:
     """An outgoing quadrupole gravitational wave sampled on an ``n^3`` grid.
 
     The strain of a circular binary at the centre, to leading order:
@@ -59,8 +60,14 @@ def gwave_field(n: int = 96, t: float = 0.0, extent: float = 10.0, omega: float 
     return np.asarray(field / np.abs(field).max(), dtype=np.float64)
 
 
-def _camera(r: ri.Ri, center: Sequence[float], radius: float, fov: float = 35.0,
-            tilt: float = -25.0, turn: float = 35.0) -> None:
+def _camera(
+    r: ri.Ri,
+    center: Sequence[float],
+    radius: float,
+    fov: float = 35.0,
+    tilt: float = -25.0,
+    turn: float = 35.0,
+) -> None:
     """A camera outside the bounding sphere, looking at its centre."""
     d = radius / math.sin(math.radians(fov) / 2) * 1.05
     r.Projection(ri.PERSPECTIVE, {ri.FOV: fov})
@@ -74,8 +81,10 @@ def _camera(r: ri.Ri, center: Sequence[float], radius: float, fov: float = 35.0,
 def _lights(r: ri.Ri, scale: float) -> None:
     r.LightSource("ambientlight", {"intensity": 0.15})
     r.LightSource("distantlight", {"intensity": 0.9, "from": [0, 0, 0], "to": [1, -1.5, 1]})
-    r.LightSource("pointlight", {"intensity": 2.0 * scale * scale,
-                                 "from": [-2 * scale, 2 * scale, -2 * scale]})
+    r.LightSource(
+        "pointlight",
+        {"intensity": 2.0 * scale * scale, "from": [-2 * scale, 2 * scale, -2 * scale]},
+    )
 
 
 def _begin(rib: Path, png: Path, res: int) -> ri.Ri:
@@ -97,8 +106,15 @@ def _render(rib: Path, png: Path) -> Path:
     return png
 
 
-def _mesh_scene(mesh: Mesh, out: Path, name: str, surface: str, params: dict[str, object],
-                res: int, color: Sequence[float]) -> Path:
+def _mesh_scene(
+    mesh: Mesh,
+    out: Path,
+    name: str,
+    surface: str,
+    params: dict[str, object],
+    res: int,
+    color: Sequence[float],
+) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     if len(mesh.faces) == 0:
         raise LichtspielError(f"{name}: the surface has no triangles")
@@ -122,8 +138,14 @@ def _mesh_scene(mesh: Mesh, out: Path, name: str, surface: str, params: dict[str
     return _render(rib, png)
 
 
-def render_gwave(out: str | os.PathLike[str], n: int = 96, levels: Sequence[float] = (0.6, -0.6),
-                 frames: int = 1, res: int = 512, field: FloatArray | None = None) -> list[Path]:
+def render_gwave(
+    out: str | os.PathLike[str],
+    n: int = 96,
+    levels: Sequence[float] = (0.6, -0.6),
+    frames: int = 1,
+    res: int = 512,
+    field: FloatArray | None = None,
+) -> list[Path]:
     """Iso-surfaces of a gravitational-wave grid, one PNG per time step.
 
     ``field`` is a given grid (e.g. from .npy or HDF5) instead of the
@@ -168,8 +190,12 @@ def render_gwave(out: str | os.PathLike[str], n: int = 96, levels: Sequence[floa
     return paths
 
 
-def render_pointcloud(path: str | os.PathLike[str], out: str | os.PathLike[str],
-                      method: str = "ball_pivoting", res: int = 512) -> Path:
+def render_pointcloud(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    method: str = "ball_pivoting",
+    res: int = 512,
+) -> Path:
     """Reconstructs the cloud in ``path`` and renders the surface."""
     cloud = pointcloud.read(path)
     if len(cloud.points) < 3:
@@ -183,12 +209,12 @@ def render_pointcloud(path: str | os.PathLike[str], out: str | os.PathLike[str],
     else:
         raise LichtspielError(f"unknown method {method!r} (ball_pivoting, ipd, pivoting_circles)")
     name = Path(path).stem
-    return _mesh_scene(mesh, Path(out), name, "plastic", {"roughness": 0.2}, res,
-                       (0.8, 0.75, 0.65))
+    return _mesh_scene(mesh, Path(out), name, "plastic", {"roughness": 0.2}, res, (0.8, 0.75, 0.65))
 
 
-def render_nebula(out: str | os.PathLike[str], res: int = 512, stars: int = 300,
-                  seed: int = 1) -> Path:
+def render_nebula(
+    out: str | os.PathLike[str], res: int = 512, stars: int = 300, seed: int = 1
+) -> Path:
     """The thesis' nebula: a turbulent, glowing cloud in front of stars."""
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -200,19 +226,22 @@ def render_nebula(out: str | os.PathLike[str], res: int = 512, stars: int = 300,
     r.WorldBegin()
     r.AttributeBegin()
     r.Surface("constant")
-    pos = np.column_stack([rng.uniform(-8, 8, stars), rng.uniform(-8, 8, stars),
-                           rng.uniform(6, 12, stars)])
+    pos = np.column_stack(
+        [rng.uniform(-8, 8, stars), rng.uniform(-8, 8, stars), rng.uniform(6, 12, stars)]
+    )
     r.Points({ri.P: pos.astype(np.float32), "constantwidth": 0.04})
     r.AttributeEnd()
-    clouds = [(0.0, 0.0, 1.6, (1, 0.55, 0.3)), (0.9, 0.5, 1.1, (0.9, 0.4, 0.8)),
-              (-0.8, -0.4, 1.2, (0.3, 0.5, 1.0))]
+    clouds = [
+        (0.0, 0.0, 1.6, (1, 0.55, 0.3)),
+        (0.9, 0.5, 1.1, (0.9, 0.4, 0.8)),
+        (-0.8, -0.4, 1.2, (0.3, 0.5, 1.0)),
+    ]
     for i, (dx, dy, rad, tint) in enumerate(clouds):
         r.AttributeBegin()
         r.Translate(dx, dy, 0.3 * i)
         r.Rotate(37.0 * i, 0.3, 1, 0.2)
         r.ShadingRate(2)
-        r.Surface("nebula", {"float frequency": 1.2 + 0.3 * i,
-                             "color inner": list(tint)})
+        r.Surface("nebula", {"float frequency": 1.2 + 0.3 * i, "color inner": list(tint)})
         r.Sphere(rad, -rad, rad, 360)
         r.AttributeEnd()
     r.WorldEnd()

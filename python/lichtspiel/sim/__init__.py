@@ -11,5 +11,12 @@ which `lichtspiel.snapshots.load_run` reads back.
 from lichtspiel.sim.galaxy import G, Galaxy
 from lichtspiel.sim.merger import MergerConfig, MergerRun, core_energy, default_galaxies, simulate
 
-__all__ = ["G", "Galaxy", "MergerConfig", "MergerRun", "core_energy", "default_galaxies",
-           "simulate"]
+__all__ = [
+    "G",
+    "Galaxy",
+    "MergerConfig",
+    "MergerRun",
+    "core_energy",
+    "default_galaxies",
+    "simulate",
+]

@@ -84,18 +84,22 @@ class Galaxy:
     def enclosed_mass(self, rs: Any) -> Any:
         """Mass within (softened) radius ``rs``."""
         x = rs / self.disc_scale
-        return (self.bh_mass
-                + self.bulge_mass * (rs / (rs + self.bulge_scale)) ** 2
-                + self.halo_mass * (rs / (rs + self.halo_scale)) ** 2
-                + self.disc_mass * (1.0 - (1.0 + x) * np.exp(-x)))
+        return (
+            self.bh_mass
+            + self.bulge_mass * (rs / (rs + self.bulge_scale)) ** 2
+            + self.halo_mass * (rs / (rs + self.halo_scale)) ** 2
+            + self.disc_mass * (1.0 - (1.0 + x) * np.exp(-x))
+        )
 
     def potential(self, r: Any, eps: float) -> Any:
         """Potential at distance ``r`` from the centre, in (km/s)^2."""
         rs = np.sqrt(np.square(r) + eps * eps)
-        return -G * (self.bh_mass / rs
-                     + self.bulge_mass / (rs + self.bulge_scale)
-                     + self.halo_mass / (rs + self.halo_scale)
-                     + self.disc_mass * -np.expm1(-rs / self.disc_scale) / rs)
+        return -G * (
+            self.bh_mass / rs
+            + self.bulge_mass / (rs + self.bulge_scale)
+            + self.halo_mass / (rs + self.halo_scale)
+            + self.disc_mass * -np.expm1(-rs / self.disc_scale) / rs
+        )
 
     def accel_factor(self, r2: Array, eps: float) -> Array:
         """``g`` with acceleration ``-g * d`` at offset ``d`` (``r2 = |d|^2``)."""
@@ -107,8 +111,9 @@ class Galaxy:
         """Density of bulge and halo (the spheroids that cause dynamical
         friction), in 1e10 Msun / kpc^3."""
         rs = np.sqrt(np.square(r) + eps * eps)
-        return (self.bulge_mass * self.bulge_scale / (2 * np.pi * rs * (rs + self.bulge_scale) ** 3)
-                + self.halo_mass * self.halo_scale / (2 * np.pi * rs * (rs + self.halo_scale) ** 3))
+        return self.bulge_mass * self.bulge_scale / (
+            2 * np.pi * rs * (rs + self.bulge_scale) ** 3
+        ) + self.halo_mass * self.halo_scale / (2 * np.pi * rs * (rs + self.halo_scale) ** 3)
 
     def circular_speed(self, r: Any, eps: float) -> Any:
         """Speed of a circular orbit at radius ``r`` in the softened potential."""
@@ -124,18 +129,19 @@ class Galaxy:
         e2 = np.cross(spin, e1)
         # Exponential disc: radial density R exp(-R/Rd), a Gamma(2, Rd) law.
         r_max = self.disc_extent * self.disc_scale
-        radius = _truncated(lambda k: rng.gamma(2.0, self.disc_scale, k),
-                            self.n_disc, 0.3, r_max)
+        radius = _truncated(lambda k: rng.gamma(2.0, self.disc_scale, k), self.n_disc, 0.3, r_max)
         phi = rng.uniform(0, 2 * np.pi, self.n_disc)
         height = rng.normal(0.0, 0.02 * self.disc_scale, self.n_disc)
         radial = np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2)
         disc_pos = radial * radius[:, None] + np.outer(height, spin)
         tangent = np.cross(spin, radial)
         disc_vel = tangent * self.circular_speed(radius, eps)[:, None]
+
         # Hernquist bulge by inverting M(<r)/M = r^2 / (r + a)^2.
         def hernquist(k: int) -> Array:
             q = np.sqrt(rng.uniform(0, 1, k))
             return self.bulge_scale * q / (1 - q)  # type: ignore[no-any-return]
+
         rb = _truncated(hernquist, self.n_bulge, 0.2, 6 * self.bulge_scale)
         rhat = _unit(rng.normal(size=(self.n_bulge, 3)))
         # A random direction perpendicular to each radius: a random orbital plane.

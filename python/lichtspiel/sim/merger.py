@@ -89,8 +89,9 @@ class MergerConfig:
             raise ValueError("a merger needs at least two galaxies")
         if self.n_snapshots < 2 or self.t_end <= 0 or self.dt <= 0:
             raise ValueError("n_snapshots >= 2, t_end > 0 and dt > 0 are required")
-        if len(self.galaxies) > 2 and any(g.position is None or g.velocity is None
-                                          for g in self.galaxies):
+        if len(self.galaxies) > 2 and any(
+            g.position is None or g.velocity is None for g in self.galaxies
+        ):
             raise ValueError("with more than two galaxies every one needs position and velocity")
 
     @property
@@ -160,8 +161,7 @@ def _drag_rate(sat: Galaxy, host: Galaxy, r: float, speed: float, cfg: MergerCon
     return 4 * math.pi * G * G * sat.mass * rho * cfg.coulomb_log * bracket_over_v3
 
 
-def _apply_friction(gal: Sequence[Galaxy], x: Array, v: Array, h: float,
-                    cfg: MergerConfig) -> None:
+def _apply_friction(gal: Sequence[Galaxy], x: Array, v: Array, h: float, cfg: MergerConfig) -> None:
     """Dynamical friction over a time ``h``, in place on ``v``.
 
     Each core is dragged by the other's bulge and halo, and the host takes
@@ -177,8 +177,10 @@ def _apply_friction(gal: Sequence[Galaxy], x: Array, v: Array, h: float,
             mi, mj = gal[i].mass, gal[j].mass
             # i through j's spheroids and j through i's; each reaction adds
             # the mass ratio, so the relative velocity decays at rate_ij.
-            rate = (_drag_rate(gal[i], gal[j], r, speed, cfg) * (mi + mj) / mj
-                    + _drag_rate(gal[j], gal[i], r, speed, cfg) * (mi + mj) / mi)
+            rate = (
+                _drag_rate(gal[i], gal[j], r, speed, cfg) * (mi + mj) / mj
+                + _drag_rate(gal[j], gal[i], r, speed, cfg) * (mi + mj) / mi
+            )
             change = dv * math.expm1(-rate * h)
             v[i] += mj / (mi + mj) * change
             v[j] -= mi / (mi + mj) * change
@@ -199,8 +201,10 @@ def core_energy(gal: Sequence[Galaxy], x: Array, v: Array, eps: float) -> float:
     for i in range(len(gal)):
         for j in range(i + 1, len(gal)):
             r = float(np.linalg.norm(x[i] - x[j]))
-            e += 0.5 * (gal[i].mass * float(gal[j].potential(r, eps))
-                        + gal[j].mass * float(gal[i].potential(r, eps)))
+            e += 0.5 * (
+                gal[i].mass * float(gal[j].potential(r, eps))
+                + gal[j].mass * float(gal[i].potential(r, eps))
+            )
     return e
 
 
@@ -261,10 +265,14 @@ class MergerRun:
             positions=u.Quantity(self.positions[i], un.length, copy=False),
             velocities=u.Quantity(self.velocities[i], un.velocity, copy=False),
             masses=u.Quantity(self.masses, un.mass, copy=False),
-            ids=self.ids, family=self.family,
-            time=u.Quantity(float(self.times[i]), un.time), units=un,
-            columns={"Galaxy": self.galaxy}, source=f"<merger snapshot {i}>",
-            meta={"format": "sim", "seed": self.config.seed, "time_from_file": True})
+            ids=self.ids,
+            family=self.family,
+            time=u.Quantity(float(self.times[i]), un.time),
+            units=un,
+            columns={"Galaxy": self.galaxy},
+            source=f"<merger snapshot {i}>",
+            meta={"format": "sim", "seed": self.config.seed, "time_from_file": True},
+        )
 
     def snapshots(self) -> list[Snapshot]:
         """Every snapshot, in time order."""
@@ -275,8 +283,10 @@ class MergerRun:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         width = max(3, len(str(len(self.times) - 1)))
-        return [write_hdf5(out / f"{prefix}{i:0{width}d}.hdf5", self.snapshot(i))
-                for i in range(len(self.times))]
+        return [
+            write_hdf5(out / f"{prefix}{i:0{width}d}.hdf5", self.snapshot(i))
+            for i in range(len(self.times))
+        ]
 
 
 def simulate(config: MergerConfig | None = None) -> MergerRun:
@@ -304,10 +314,14 @@ def simulate(config: MergerConfig | None = None) -> MergerRun:
         s = g.stars(rng, eps_s)
         pos_parts += [s.disc_pos + xc[k], s.bulge_pos + xc[k]]
         vel_parts += [s.disc_vel + vc[k], s.bulge_vel + vc[k]]
-        fam_parts += [np.full(g.n_disc, Family.DISK, np.uint8),
-                      np.full(g.n_bulge, Family.BULGE, np.uint8)]
-        mass_parts += [np.full(g.n_disc, g.disc_mass / max(g.n_disc, 1)),
-                       np.full(g.n_bulge, g.bulge_mass / max(g.n_bulge, 1))]
+        fam_parts += [
+            np.full(g.n_disc, Family.DISK, np.uint8),
+            np.full(g.n_bulge, Family.BULGE, np.uint8),
+        ]
+        mass_parts += [
+            np.full(g.n_disc, g.disc_mass / max(g.n_disc, 1)),
+            np.full(g.n_bulge, g.bulge_mass / max(g.n_bulge, 1)),
+        ]
         gal_parts += [np.full(g.n_disc + g.n_bulge, k, np.int32)]
     xs = np.concatenate(pos_parts) if pos_parts else np.zeros((0, 3))
     vs = np.concatenate(vel_parts) if vel_parts else np.zeros((0, 3))
@@ -355,7 +369,16 @@ def simulate(config: MergerConfig | None = None) -> MergerRun:
         if k % steps == 0:
             record(k // steps)
     return MergerRun(
-        config=cfg, times=times, positions=out_pos, velocities=out_vel,
-        ids=np.arange(1, n + 1, dtype=np.uint64), family=family, masses=masses,
-        galaxy=galaxy, core_positions=core_x, core_velocities=core_v, energy=energy,
-        energy_times=np.arange(len(energy), dtype=np.float64) * dt)
+        config=cfg,
+        times=times,
+        positions=out_pos,
+        velocities=out_vel,
+        ids=np.arange(1, n + 1, dtype=np.uint64),
+        family=family,
+        masses=masses,
+        galaxy=galaxy,
+        core_positions=core_x,
+        core_velocities=core_v,
+        energy=energy,
+        energy_times=np.arange(len(energy), dtype=np.float64) * dt,
+    )

@@ -34,13 +34,27 @@ from lichtspiel.snapshots.registry import (
 __all__ = ["HEADER_DTYPE", "read_gadget", "write_gadget"]
 
 #: The 256-byte Gadget-2 header (``io.c``), without the padding.
-HEADER_DTYPE = np.dtype([
-    ("npart", "i4", 6), ("massarr", "f8", 6), ("time", "f8"), ("redshift", "f8"),
-    ("flag_sfr", "i4"), ("flag_feedback", "i4"), ("nall", "u4", 6), ("flag_cooling", "i4"),
-    ("num_files", "i4"), ("box_size", "f8"), ("omega0", "f8"), ("omega_lambda", "f8"),
-    ("hubble_param", "f8"), ("flag_age", "i4"), ("flag_metals", "i4"), ("nall_hw", "u4", 6),
-    ("flag_entr_ics", "i4"),
-])
+HEADER_DTYPE = np.dtype(
+    [
+        ("npart", "i4", 6),
+        ("massarr", "f8", 6),
+        ("time", "f8"),
+        ("redshift", "f8"),
+        ("flag_sfr", "i4"),
+        ("flag_feedback", "i4"),
+        ("nall", "u4", 6),
+        ("flag_cooling", "i4"),
+        ("num_files", "i4"),
+        ("box_size", "f8"),
+        ("omega0", "f8"),
+        ("omega_lambda", "f8"),
+        ("hubble_param", "f8"),
+        ("flag_age", "i4"),
+        ("flag_metals", "i4"),
+        ("nall_hw", "u4", 6),
+        ("flag_entr_ics", "i4"),
+    ]
+)
 HEADER_BYTES = 256
 
 # Optional blocks: label -> (column name, particle types, components, unit kind).
@@ -72,8 +86,11 @@ def unit_of(kind: str | None, units: UnitSystem) -> Any:
     if kind is None:
         return None
     return {
-        "length": units.length, "mass": units.mass, "velocity": units.velocity,
-        "time": units.time, "specific_energy": units.velocity**2,
+        "length": units.length,
+        "mass": units.mass,
+        "velocity": units.velocity,
+        "time": units.time,
+        "specific_energy": units.velocity**2,
         "density": units.mass / units.length**3,
         "acceleration": units.velocity / units.time,
         "pressure": units.mass / units.length / units.time**2,
@@ -128,8 +145,7 @@ def _identify(head: bytes, path: Path) -> bool:
     # header record is there, so the reader can say what is wrong with it.
     if head[4:8] == b"HEAD":
         return True
-    return len(head) >= 264 and any(
-        _marker(head[260:264], o) == HEADER_BYTES for o in ("<", ">"))
+    return len(head) >= 264 and any(_marker(head[260:264], o) == HEADER_BYTES for o in ("<", ">"))
 
 
 def _scan(f: BinaryIO, path: Path) -> _File:
@@ -139,9 +155,13 @@ def _scan(f: BinaryIO, path: Path) -> _File:
     found = _byte_order(head)
     if found is None:
         first = head[:4].hex(" ") if len(head) >= 4 else f"{len(head)} bytes"
-        raise SnapshotError(name, "block HEAD: record marker",
-                            "256 (00 01 00 00 little-endian or 00 00 01 00 big-endian) "
-                            "or 8 followed by 'HEAD' (format 2)", first)
+        raise SnapshotError(
+            name,
+            "block HEAD: record marker",
+            "256 (00 01 00 00 little-endian or 00 00 01 00 big-endian) "
+            "or 8 followed by 'HEAD' (format 2)",
+            first,
+        )
     order, fmt = found
     blocks: list[_Block] = []
     pos = 0
@@ -152,45 +172,66 @@ def _scan(f: BinaryIO, path: Path) -> _File:
             f.seek(pos)
             rec = f.read(16)
             if len(rec) < 16:
-                raise SnapshotError(name, f"block label record at byte {pos}",
-                                    "16 bytes", f"{len(rec)} (file truncated)")
+                raise SnapshotError(
+                    name,
+                    f"block label record at byte {pos}",
+                    "16 bytes",
+                    f"{len(rec)} (file truncated)",
+                )
             if _marker(rec[:4], order) != 8 or _marker(rec[12:16], order) != 8:
-                raise SnapshotError(name, f"block label record at byte {pos}",
-                                    "record markers 8", f"{_marker(rec[:4], order)} and "
-                                    f"{_marker(rec[12:16], order)}")
+                raise SnapshotError(
+                    name,
+                    f"block label record at byte {pos}",
+                    "record markers 8",
+                    f"{_marker(rec[:4], order)} and {_marker(rec[12:16], order)}",
+                )
             label = rec[4:8].decode("latin-1").strip()
             next_size = _marker(rec[8:12], order)
             pos += 16
         f.seek(pos)
         start = f.read(4)
         if len(start) < 4:
-            raise SnapshotError(name, f"block {label}", "a record marker",
-                                "end of file (truncated)")
+            raise SnapshotError(
+                name, f"block {label}", "a record marker", "end of file (truncated)"
+            )
         n = _marker(start, order)
         if n < 0 or pos + 8 + n > size:
-            raise SnapshotError(name, f"block {label}",
-                                f"{n} bytes of payload and an end marker at byte {pos + 4}",
-                                f"the file ends after {size - pos - 4} bytes (truncated "
-                                "or wrong block size)")
+            raise SnapshotError(
+                name,
+                f"block {label}",
+                f"{n} bytes of payload and an end marker at byte {pos + 4}",
+                f"the file ends after {size - pos - 4} bytes (truncated or wrong block size)",
+            )
         f.seek(pos + 4 + n)
         end = _marker(f.read(4), order)
         if end != n:
-            swapped = _marker(np.array(end, dtype=order + "i4").tobytes(),
-                              ">" if order == "<" else "<")
+            swapped = _marker(
+                np.array(end, dtype=order + "i4").tobytes(), ">" if order == "<" else "<"
+            )
             hint = " (the end marker is in the other byte order)" if swapped == n else ""
-            raise SnapshotError(name, f"block {label}: record end marker",
-                                f"{n} (the start marker)", f"{end}{hint}")
+            raise SnapshotError(
+                name, f"block {label}: record end marker", f"{n} (the start marker)", f"{end}{hint}"
+            )
         if fmt == 2 and next_size != n + 8:
-            raise SnapshotError(name, f"block {label}: size in the label record",
-                                f"{n + 8} (record size)", str(next_size))
+            raise SnapshotError(
+                name,
+                f"block {label}: size in the label record",
+                f"{n + 8} (record size)",
+                str(next_size),
+            )
         blocks.append(_Block(label, pos + 4, n))
         pos += 8 + n
     if blocks[0].label != "HEAD" or blocks[0].nbytes != HEADER_BYTES:
-        raise SnapshotError(name, "block HEAD", f"{HEADER_BYTES} bytes labelled HEAD",
-                            f"{blocks[0].nbytes} bytes labelled {blocks[0].label!r}")
+        raise SnapshotError(
+            name,
+            "block HEAD",
+            f"{HEADER_BYTES} bytes labelled HEAD",
+            f"{blocks[0].nbytes} bytes labelled {blocks[0].label!r}",
+        )
     f.seek(blocks[0].offset)
-    header = np.frombuffer(f.read(HEADER_DTYPE.itemsize),
-                           dtype=HEADER_DTYPE.newbyteorder(_order(order)))[0]
+    header = np.frombuffer(
+        f.read(HEADER_DTYPE.itemsize), dtype=HEADER_DTYPE.newbyteorder(_order(order))
+    )[0]
     npart = np.asarray(header["npart"])
     if (npart < 0).any():
         raise SnapshotError(name, "block HEAD: Npart", "counts >= 0", str(list(npart)))
@@ -202,8 +243,9 @@ def _open_scan(path: Path) -> _File:
         with open(path, "rb") as f:
             return _scan(f, path)
     except FileNotFoundError:
-        raise SnapshotError(str(path), "file", "a piece of a multi-file snapshot",
-                            "no such file") from None
+        raise SnapshotError(
+            str(path), "file", "a piece of a multi-file snapshot", "no such file"
+        ) from None
 
 
 def _pieces(path: Path) -> list[Path]:
@@ -227,39 +269,56 @@ def _layout(files: Sequence[_File]) -> _Layout:
     per_file = np.array([g.npart for g in files])
     totals = per_file.sum(axis=0)
     g0 = files[0]
-    nall = (np.asarray(g0.header["nall"], dtype=np.int64)
-            + (np.asarray(g0.header["nall_hw"], dtype=np.int64) << 32))
+    nall = np.asarray(g0.header["nall"], dtype=np.int64) + (
+        np.asarray(g0.header["nall_hw"], dtype=np.int64) << 32
+    )
     # IC files often leave Nall 0; then the pieces' Npart are the totals.
     if nall.any() and not np.array_equal(nall, totals):
-        raise SnapshotError(str(g0.path), "block HEAD: Nall",
-                            f"the sum of Npart over {len(files)} file(s), {list(totals)}",
-                            str(list(nall)))
+        raise SnapshotError(
+            str(g0.path),
+            "block HEAD: Nall",
+            f"the sum of Npart over {len(files)} file(s), {list(totals)}",
+            str(list(nall)),
+        )
     type_start = np.concatenate([[0], np.cumsum(totals)[:-1]])
     before = np.concatenate([np.zeros((1, 6), np.int64), np.cumsum(per_file, axis=0)[:-1]])
     return _Layout(totals, type_start, [type_start + b for b in before])
 
 
-def _read_block(f: io.BufferedReader, g: _File, block: _Block, types: Sequence[int], comps: int,
-                itemsize: int, out: np.ndarray, lay: _Layout, fi: int) -> None:
+def _read_block(
+    f: io.BufferedReader,
+    g: _File,
+    block: _Block,
+    types: Sequence[int],
+    comps: int,
+    itemsize: int,
+    out: np.ndarray,
+    lay: _Layout,
+    fi: int,
+) -> None:
     """Reads ``block`` of file ``fi`` into the rows of ``out`` its types own."""
     npart = g.npart
     n = int(sum(npart[t] for t in types))
     want = n * comps * itemsize
     if block.nbytes != want:
-        raise SnapshotError(str(g.path), f"block {block.label}",
-                            f"{want} bytes ({n} particles x {comps} x {itemsize})",
-                            f"{block.nbytes} bytes")
+        raise SnapshotError(
+            str(g.path),
+            f"block {block.label}",
+            f"{want} bytes ({n} particles x {comps} x {itemsize})",
+            f"{block.nbytes} bytes",
+        )
     f.seek(block.offset)
     for t in types:
         k = int(npart[t])
         if k == 0:
             continue
         row = int(lay.file_start[fi][t])
-        dest = out[row:row + k]
+        dest = out[row : row + k]
         got = f.readinto(dest.data.cast("B"))
         if got != dest.nbytes:
-            raise SnapshotError(str(g.path), f"block {block.label}", f"{dest.nbytes} bytes",
-                                f"{got} (truncated)")
+            raise SnapshotError(
+                str(g.path), f"block {block.label}", f"{dest.nbytes} bytes", f"{got} (truncated)"
+            )
 
 
 def _size_of(g: _File, block: _Block, n: int, comps: int, what: str) -> int:
@@ -267,9 +326,12 @@ def _size_of(g: _File, block: _Block, n: int, comps: int, what: str) -> int:
     for size in (4, 8):
         if block.nbytes == n * comps * size:
             return size
-    raise SnapshotError(str(g.path), f"block {block.label}",
-                        f"{n * comps * 4} or {n * comps * 8} bytes ({n} {what} x {comps} "
-                        "x 4 or 8 bytes)", f"{block.nbytes} bytes")
+    raise SnapshotError(
+        str(g.path),
+        f"block {block.label}",
+        f"{n * comps * 4} or {n * comps * 8} bytes ({n} {what} x {comps} x 4 or 8 bytes)",
+        f"{block.nbytes} bytes",
+    )
 
 
 def read_gadget(path: str | os.PathLike[str], options: ReadOptions | None = None) -> Snapshot:
@@ -297,8 +359,9 @@ def read_gadget(path: str | os.PathLike[str], options: ReadOptions | None = None
         rest = list(g.blocks[1:])
         for label in ("POS", "VEL", "ID") + (("MASS",) if mass_types else ()):
             if not rest:
-                raise SnapshotError(str(g.path), f"block {label}", "a record",
-                                    "end of file (truncated)")
+                raise SnapshotError(
+                    str(g.path), f"block {label}", "a record", "end of file (truncated)"
+                )
             named[label] = _Block(label, rest[0].offset, rest[0].nbytes)
             rest.pop(0)
         ngas = int(g.npart[0])
@@ -313,8 +376,12 @@ def read_gadget(path: str | os.PathLike[str], options: ReadOptions | None = None
     for g, nb in zip(files, named, strict=True):
         for label in ("POS", "VEL", "ID") + (("MASS",) if mass_types else ()):
             if label not in nb:
-                raise SnapshotError(str(g.path), f"block {label}", "a block labelled "
-                                    f"{label!r}", "blocks " + ", ".join(nb))
+                raise SnapshotError(
+                    str(g.path),
+                    f"block {label}",
+                    f"a block labelled {label!r}",
+                    "blocks " + ", ".join(nb),
+                )
     # Precision from the first file with particles: Gadget writes floats or
     # doubles (and 32- or 64-bit IDs) depending on compile options.
     g_ref = next((g for g in files if g.npart.sum() > 0), files[0])
@@ -354,7 +421,7 @@ def read_gadget(path: str | os.PathLike[str], options: ReadOptions | None = None
                 _read_block(f, g, block, types, comps, fsize, columns[col], lay, fi)
     for t in range(6):
         if t not in mass_types:
-            mass[lay.type_start[t]:lay.type_start[t] + lay.totals[t]] = massarr[t]
+            mass[lay.type_start[t] : lay.type_start[t] + lay.totals[t]] = massarr[t]
     pos, vel, ids, mass = (_native(a) for a in (pos, vel, ids, mass))
     columns = {k: _native(v) for k, v in columns.items()}
     family = np.repeat(np.arange(6, dtype=np.uint8), lay.totals)
@@ -364,21 +431,29 @@ def read_gadget(path: str | os.PathLike[str], options: ReadOptions | None = None
     z = float(h["redshift"])
     cosmo = float(h["omega0"]) > 0 and abs((1 + z) * time - 1) < 1e-5
     meta = {name: h[name].tolist() for name in HEADER_DTYPE.names or ()}
-    meta.update(format=f"gadget{first.fmt}", byte_order=first.order, num_files=len(files),
-                units="assumed" if options.units is None else "given")
+    meta.update(
+        format=f"gadget{first.fmt}",
+        byte_order=first.order,
+        num_files=len(files),
+        units="assumed" if options.units is None else "given",
+    )
     if skipped:
         meta["skipped_blocks"] = skipped
     return Snapshot(
         positions=u.Quantity(pos, units.length, copy=False),
         velocities=u.Quantity(vel, units.velocity, copy=False),
         masses=u.Quantity(mass, units.mass, copy=False),
-        ids=ids, family=family,
+        ids=ids,
+        family=family,
         time=u.Quantity(time, u.dimensionless_unscaled if cosmo else units.time),
         units=units,
         box_size=u.Quantity(np.full(3, box), units.length) if box > 0 else None,
-        periodic=box > 0, cosmological=cosmo,
+        periodic=box > 0,
+        cosmological=cosmo,
         columns={k: _with_unit(k, v, units) for k, v in columns.items()},
-        source=", ".join(str(g.path) for g in files), meta=meta)
+        source=", ".join(str(g.path) for g in files),
+        meta=meta,
+    )
 
 
 def _with_unit(name: str, values: np.ndarray, units: UnitSystem) -> Any:
@@ -387,8 +462,9 @@ def _with_unit(name: str, values: np.ndarray, units: UnitSystem) -> Any:
     return values if unit is None else u.Quantity(values, unit, copy=False)
 
 
-def _guess_extra(label: str, block: _Block, npart: np.ndarray,
-                 fsize: int) -> tuple[str, tuple[int, ...], int, str | None] | None:
+def _guess_extra(
+    label: str, block: _Block, npart: np.ndarray, fsize: int
+) -> tuple[str, tuple[int, ...], int, str | None] | None:
     """An unknown format-2 block that holds one value (or three) per particle
     of all types or of the gas; other layouts cannot be placed and are skipped."""
     for types in (_ALL, _GAS):
@@ -423,8 +499,14 @@ def _read(path: Path, options: ReadOptions) -> list[Snapshot]:
     return [read_gadget(path, options)]
 
 
-def write_gadget(path: str | os.PathLike[str], snap: Snapshot, fmt: int = 2,
-                 byte_order: str = "<", precision: str = "f4", num_files: int = 1) -> list[Path]:
+def write_gadget(
+    path: str | os.PathLike[str],
+    snap: Snapshot,
+    fmt: int = 2,
+    byte_order: str = "<",
+    precision: str = "f4",
+    num_files: int = 1,
+) -> list[Path]:
     """Writes ``snap`` as a Gadget binary snapshot; returns the files written.
 
     ``fmt`` 1 or 2; ``byte_order`` ``"<"`` or ``">"``; ``precision``
@@ -443,10 +525,16 @@ def write_gadget(path: str | os.PathLike[str], snap: Snapshot, fmt: int = 2,
     counts = np.bincount(fam, minlength=6)
     u_ = snap.units
     pos = np.asarray(snap.positions.to_value(u_.length))[order]
-    vel = (np.zeros_like(pos) if snap.velocities is None
-           else np.asarray(snap.velocities.to_value(u_.velocity))[order])
-    mass = (np.zeros(len(snap)) if snap.masses is None
-            else np.asarray(snap.masses.to_value(u_.mass))[order])
+    vel = (
+        np.zeros_like(pos)
+        if snap.velocities is None
+        else np.asarray(snap.velocities.to_value(u_.velocity))[order]
+    )
+    mass = (
+        np.zeros(len(snap))
+        if snap.masses is None
+        else np.asarray(snap.masses.to_value(u_.mass))[order]
+    )
     massarr = np.zeros(6)
     for t in range(6):
         m = mass[fam == t]
@@ -460,12 +548,12 @@ def write_gadget(path: str | os.PathLike[str], snap: Snapshot, fmt: int = 2,
         col = _EXTRA[label][0]
         if col in snap.columns and counts[0]:
             v = snap.columns[col]
-            arr = np.asarray(v.to_value(unit_of(_EXTRA[label][3], u_))
-                             if isinstance(v, u.Quantity) else v)[order]
+            arr = np.asarray(
+                v.to_value(unit_of(_EXTRA[label][3], u_)) if isinstance(v, u.Quantity) else v
+            )[order]
             gas_cols.append((label, arr))
     # Split each type into num_files nearly equal parts.
-    splits = [np.array_split(np.arange(counts[t]) + counts[:t].sum(), num_files)
-              for t in range(6)]
+    splits = [np.array_split(np.arange(counts[t]) + counts[:t].sum(), num_files) for t in range(6)]
     out = Path(path)
     written = []
     for fi in range(num_files):
@@ -481,9 +569,12 @@ def write_gadget(path: str | os.PathLike[str], snap: Snapshot, fmt: int = 2,
         if snap.box_size is not None and snap.periodic:
             h["box_size"] = float(np.asarray(snap.box_size.to_value(u_.length))[0])
         head = h.tobytes() + bytes(HEADER_BYTES - HEADER_DTYPE.itemsize)
-        blocks = [("HEAD", head), ("POS", pos[rows].astype(fdt).tobytes()),
-                  ("VEL", vel[rows].astype(fdt).tobytes()),
-                  ("ID", snap.ids[order][rows].astype(idt).tobytes())]
+        blocks = [
+            ("HEAD", head),
+            ("POS", pos[rows].astype(fdt).tobytes()),
+            ("VEL", vel[rows].astype(fdt).tobytes()),
+            ("ID", snap.ids[order][rows].astype(idt).tobytes()),
+        ]
         mrows = rows[in_block[rows]]
         if in_block.any():
             blocks.append(("MASS", mass[mrows].astype(fdt).tobytes()))
@@ -506,6 +597,12 @@ def write_gadget(path: str | os.PathLike[str], snap: Snapshot, fmt: int = 2,
     return written
 
 
-register_format(SnapshotFormat(
-    name="gadget", identify=_identify, read=_read,
-    suffixes=("", ".dat", ".gadget", ".g2", ".bin"), pieces=_pieces))
+register_format(
+    SnapshotFormat(
+        name="gadget",
+        identify=_identify,
+        read=_read,
+        suffixes=("", ".dat", ".gadget", ".g2", ".bin"),
+        pieces=_pieces,
+    )
+)

@@ -36,12 +36,20 @@ __all__ = ["read_hdf5", "write_hdf5"]
 _SIGNATURE = b"\x89HDF\r\n\x1a\n"
 # Unit kinds of the common per-particle datasets; others are left unitless.
 _KINDS = {
-    "InternalEnergy": "specific_energy", "InternalEnergies": "specific_energy",
-    "Density": "density", "Densities": "density", "SmoothingLength": "length",
-    "SmoothingLengths": "length", "Acceleration": "acceleration",
-    "Accelerations": "acceleration", "Potential": "specific_energy",
-    "Potentials": "specific_energy", "Pressure": "pressure", "Pressures": "pressure",
-    "BH_Mass": "mass", "TimeStep": "time",
+    "InternalEnergy": "specific_energy",
+    "InternalEnergies": "specific_energy",
+    "Density": "density",
+    "Densities": "density",
+    "SmoothingLength": "length",
+    "SmoothingLengths": "length",
+    "Acceleration": "acceleration",
+    "Accelerations": "acceleration",
+    "Potential": "specific_energy",
+    "Potentials": "specific_energy",
+    "Pressure": "pressure",
+    "Pressures": "pressure",
+    "BH_Mass": "mass",
+    "TimeStep": "time",
 }
 _CORE = {"Coordinates", "Velocities", "ParticleIDs", "Masses"}
 # Root-dataset names tried, in order, for headerless files.
@@ -55,7 +63,7 @@ _FLAT = {
 
 def _identify(head: bytes, path: Path) -> bool:
     # HDF5 looks for its superblock at 0, 512, 1024, 2048 ... (user blocks).
-    return any(head[o:o + 8] == _SIGNATURE for o in (0, 512, 1024, 2048))
+    return any(head[o : o + 8] == _SIGNATURE for o in (0, 512, 1024, 2048))
 
 
 def _attr(attrs: Mapping[str, Any], name: str, default: Any = None) -> Any:
@@ -69,11 +77,14 @@ def _units(f: h5py.File, options: ReadOptions) -> tuple[UnitSystem, str]:
     for group in ("Header", "Parameters"):
         if group in f:
             a = f[group].attrs
-            if all(k in a for k in ("UnitLength_in_cm", "UnitMass_in_g",
-                                    "UnitVelocity_in_cm_per_s")):
-                return UnitSystem.from_cgs(float(_attr(a, "UnitLength_in_cm")),
-                                           float(_attr(a, "UnitMass_in_g")),
-                                           float(_attr(a, "UnitVelocity_in_cm_per_s"))), "file"
+            if all(
+                k in a for k in ("UnitLength_in_cm", "UnitMass_in_g", "UnitVelocity_in_cm_per_s")
+            ):
+                return UnitSystem.from_cgs(
+                    float(_attr(a, "UnitLength_in_cm")),
+                    float(_attr(a, "UnitMass_in_g")),
+                    float(_attr(a, "UnitVelocity_in_cm_per_s")),
+                ), "file"
     if "Units" in f:  # SWIFT
         a = f["Units"].attrs
         length = float(_attr(a, "Unit length in cgs (U_L)", 1.0))
@@ -110,11 +121,15 @@ def _counts(path: Path, f: h5py.File) -> np.ndarray:
 
 def _check_rows(path: Path, ds: h5py.Dataset, n: int, why: str, comps: int | None) -> None:
     shape = ds.shape
-    if not shape or shape[0] != n or (comps is not None and shape[1:] != ((comps,) if comps > 1
-                                                                      else ())):
+    if (
+        not shape
+        or shape[0] != n
+        or (comps is not None and shape[1:] != ((comps,) if comps > 1 else ()))
+    ):
         want = f"({n}, {comps})" if comps and comps > 1 else f"({n},)"
-        raise SnapshotError(str(path), f"dataset {ds.name}", f"shape {want} ({why})",
-                            f"shape {shape}")
+        raise SnapshotError(
+            str(path), f"dataset {ds.name}", f"shape {want} ({why})", f"shape {shape}"
+        )
 
 
 def read_hdf5(path: str | os.PathLike[str], options: ReadOptions | None = None) -> Snapshot:
@@ -130,11 +145,11 @@ def read_hdf5(path: str | os.PathLike[str], options: ReadOptions | None = None) 
         with h5py.File(p, "r") as f:
             if "Header" not in f and not any(f"PartType{t}" in f for t in range(6)):
                 return _read_flat(p, f, options)
-            nfiles = int(_attr(f["Header"].attrs, "NumFilesPerSnapshot", 1)) \
-                if "Header" in f else 1
+            nfiles = int(_attr(f["Header"].attrs, "NumFilesPerSnapshot", 1)) if "Header" in f else 1
     except OSError as e:
-        raise SnapshotError(str(p), "HDF5 superblock", "a readable HDF5 file",
-                            f"{e} (truncated or damaged)") from None
+        raise SnapshotError(
+            str(p), "HDF5 superblock", "a readable HDF5 file", f"{e} (truncated or damaged)"
+        ) from None
     return _read_gadget_layout(piece_set(p, nfiles), options)
 
 
@@ -147,8 +162,9 @@ def _read_gadget_layout(pieces: list[Path], options: ReadOptions) -> Snapshot:
             try:
                 files.append(stack.enter_context(h5py.File(p, "r")))
             except OSError as e:
-                raise SnapshotError(str(p), "HDF5 superblock", "a readable HDF5 file",
-                                    f"{e} (truncated or damaged)") from None
+                raise SnapshotError(
+                    str(p), "HDF5 superblock", "a readable HDF5 file", f"{e} (truncated or damaged)"
+                ) from None
         return _gadget_layout(pieces, files, options)
 
 
@@ -157,8 +173,7 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
     header0 = f0["Header"].attrs if "Header" in f0 else {}
     h = {k: _attr(header0, k) for k in header0}
     units, how = _units(f0, options)
-    box_arr = np.broadcast_to(np.asarray(_attr(header0, "BoxSize", 0.0), np.float64),
-                              (3,)).copy()
+    box_arr = np.broadcast_to(np.asarray(_attr(header0, "BoxSize", 0.0), np.float64), (3,)).copy()
     periodic = _periodic(f0, float(box_arr.max()))
     swift_cosmo = "Cosmology" in f0 and bool(_attr(f0["Cosmology"].attrs, "Cosmological run", 0))
     per_type: list[dict[str, list[h5py.Dataset]]] = [{} for _ in range(6)]
@@ -172,19 +187,27 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
                 continue
             g = f.get(f"PartType{t}")
             if g is None:
-                raise SnapshotError(str(p), f"group PartType{t}",
-                                    f"{n} particles (NumPart_ThisFile[{t}])", "no group")
+                raise SnapshotError(
+                    str(p),
+                    f"group PartType{t}",
+                    f"{n} particles (NumPart_ThisFile[{t}])",
+                    "no group",
+                )
             if "Coordinates" not in g:
-                raise SnapshotError(str(p), f"dataset PartType{t}/Coordinates",
-                                    f"{n} positions", "no dataset")
+                raise SnapshotError(
+                    str(p), f"dataset PartType{t}/Coordinates", f"{n} positions", "no dataset"
+                )
             for name, ds in g.items():
                 if not isinstance(ds, h5py.Dataset):
                     continue
                 comps = 3 if name in ("Coordinates", "Velocities") else None
                 _check_rows(p, ds, n, f"NumPart_ThisFile[{t}] = {n}", comps)
                 per_type[t].setdefault(name, []).append(ds)
-    mass_table = np.zeros(6) if h.get("MassTable") is None else \
-        np.asarray(h["MassTable"], np.float64).reshape(-1)[:6]
+    mass_table = (
+        np.zeros(6)
+        if h.get("MassTable") is None
+        else np.asarray(h["MassTable"], np.float64).reshape(-1)[:6]
+    )
     total_hdr = h.get("NumPart_Total")
     if total_hdr is not None:
         total = np.asarray(total_hdr, np.int64).reshape(-1)[:6]
@@ -192,9 +215,12 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
         if hw is not None:
             total = total + (np.asarray(hw, np.int64).reshape(-1)[:6] << 32)
         if total.any() and not np.array_equal(total, counts):
-            raise SnapshotError(str(pieces[0]), "attribute Header/NumPart_Total",
-                                f"the sum of NumPart_ThisFile over {len(pieces)} file(s), "
-                                f"{list(counts)}", str(list(total)))
+            raise SnapshotError(
+                str(pieces[0]),
+                "attribute Header/NumPart_Total",
+                f"the sum of NumPart_ThisFile over {len(pieces)} file(s), {list(counts)}",
+                str(list(total)),
+            )
     types = [t for t in range(6) if counts[t]]
     starts = np.concatenate([[0], np.cumsum(counts)])
     n_all = int(counts.sum())
@@ -211,7 +237,7 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
         for d in dsets:
             k = d.shape[0]
             if k:
-                d.read_direct(out, dest_sel=np.s_[row:row + k])
+                d.read_direct(out, dest_sel=np.s_[row : row + k])
             row += k
 
     def joined(name: str, missing: float | None = None) -> np.ndarray | None:
@@ -230,7 +256,7 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
         out = np.empty((n_all, *widths.pop()), dtype)
         for t, v in have.items():
             if v is None:
-                out[starts[t]:starts[t + 1]] = missing
+                out[starts[t] : starts[t + 1]] = missing
             else:
                 fill(out, t, v)
         return out
@@ -248,14 +274,18 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
     tabled = [t for t in types if parts(t, "Masses") is None]
     for t in tabled:
         if mass_table[t] == 0 and "MassTable" in h:
-            raise SnapshotError(str(pieces[0]), f"dataset PartType{t}/Masses",
-                                f"per-particle masses (MassTable[{t}] is 0)", "no dataset")
+            raise SnapshotError(
+                str(pieces[0]),
+                f"dataset PartType{t}/Masses",
+                f"per-particle masses (MassTable[{t}] is 0)",
+                "no dataset",
+            )
     if types and ("MassTable" in h or not tabled):
         masses = joined("Masses", missing=0.0)
         if masses is None:
             masses = np.zeros(n_all)
         for t in tabled:
-            masses[starts[t]:starts[t + 1]] = mass_table[t]
+            masses[starts[t] : starts[t + 1]] = mass_table[t]
     columns: dict[str, Any] = {}
     for name in sorted({n for t in types for n in per_type[t]} - _CORE):
         col = joined(name, missing=np.nan)
@@ -276,10 +306,20 @@ def _gadget_layout(pieces: list[Path], files: list[h5py.File], options: ReadOpti
         time=u.Quantity(time, u.dimensionless_unscaled if cosmo else units.time),
         units=units,
         box_size=u.Quantity(box_arr, units.length) if box_arr.max() > 0 else None,
-        periodic=periodic and box_arr.max() > 0, cosmological=cosmo,
-        columns=columns, source=", ".join(map(str, pieces)),
-        meta=dict(h, format="hdf5", layout="gadget", units=how, ids=ids_how,
-                  num_files=len(pieces), time_from_file="Time" in h))
+        periodic=periodic and box_arr.max() > 0,
+        cosmological=cosmo,
+        columns=columns,
+        source=", ".join(map(str, pieces)),
+        meta=dict(
+            h,
+            format="hdf5",
+            layout="gadget",
+            units=how,
+            ids=ids_how,
+            num_files=len(pieces),
+            time_from_file="Time" in h,
+        ),
+    )
 
 
 def _find(f: h5py.File, names: tuple[str, ...]) -> h5py.Dataset | None:
@@ -292,9 +332,12 @@ def _find(f: h5py.File, names: tuple[str, ...]) -> h5py.Dataset | None:
 def _read_flat(p: Path, f: h5py.File, options: ReadOptions) -> Snapshot:
     ds = _find(f, _FLAT["positions"])
     if ds is None:
-        raise SnapshotError(str(p), "dataset Coordinates",
-                            "PartType0..5 groups or a root Coordinates dataset",
-                            "root entries: " + (", ".join(f) or "none"))
+        raise SnapshotError(
+            str(p),
+            "dataset Coordinates",
+            "PartType0..5 groups or a root Coordinates dataset",
+            "root entries: " + (", ".join(f) or "none"),
+        )
     n = ds.shape[0] if ds.shape else 0
     _check_rows(p, ds, n, "positions", 3)
     pos = ds[...]
@@ -306,22 +349,35 @@ def _read_flat(p: Path, f: h5py.File, options: ReadOptions) -> Snapshot:
             _check_rows(p, d, n, f"as many rows as {ds.name}", comps)
         found[key] = None if d is None else d[...]
     used = {x for names in _FLAT.values() for x in names}
-    columns = {k: v[...] for k, v in f.items()
-               if k not in used and isinstance(v, h5py.Dataset) and v.shape[:1] == (n,)}
+    columns = {
+        k: v[...]
+        for k, v in f.items()
+        if k not in used and isinstance(v, h5py.Dataset) and v.shape[:1] == (n,)
+    }
     ids = found["ids"]
     family = options.family if options.family is not None else Family.STARS
     return Snapshot(
         positions=u.Quantity(pos, units.length, copy=False),
-        velocities=None if found["velocities"] is None
+        velocities=None
+        if found["velocities"] is None
         else u.Quantity(found["velocities"], units.velocity, copy=False),
-        masses=None if found["masses"] is None
+        masses=None
+        if found["masses"] is None
         else u.Quantity(found["masses"], units.mass, copy=False),
         ids=np.arange(n, dtype=np.uint64) if ids is None else ids.astype(np.uint64),
-        family=np.full(n, int(family), np.uint8), time=u.Quantity(0.0, units.time),
-        units=units, columns=columns, source=str(p),
-        meta=dict(format="hdf5", layout="flat", units="assumed" if options.units is None
-                  else "given", ids="generated" if ids is None else "file",
-                  time_from_file=False))
+        family=np.full(n, int(family), np.uint8),
+        time=u.Quantity(0.0, units.time),
+        units=units,
+        columns=columns,
+        source=str(p),
+        meta=dict(
+            format="hdf5",
+            layout="flat",
+            units="assumed" if options.units is None else "given",
+            ids="generated" if ids is None else "file",
+            time_from_file=False,
+        ),
+    )
 
 
 def _code_value(name: str, col: Any, units: UnitSystem) -> Any:
@@ -346,8 +402,9 @@ def _pieces(path: Path) -> list[Path]:
     return piece_set(path, n)
 
 
-def write_hdf5(path: str | os.PathLike[str], snap: Snapshot,
-               compression: str | None = None) -> Path:
+def write_hdf5(
+    path: str | os.PathLike[str], snap: Snapshot, compression: str | None = None
+) -> Path:
     """Writes ``snap`` as an HDF5 snapshot in the Gadget layout.
 
     Types whose particles all share one mass get it in ``MassTable`` and no
@@ -362,15 +419,18 @@ def write_hdf5(path: str | os.PathLike[str], snap: Snapshot,
     counts = np.bincount(fam, minlength=6).astype(np.int64)
     un = snap.units
     pos = np.asarray(snap.positions.to_value(un.length))[order]
-    vel = None if snap.velocities is None else \
-        np.asarray(snap.velocities.to_value(un.velocity))[order]
+    vel = (
+        None
+        if snap.velocities is None
+        else np.asarray(snap.velocities.to_value(un.velocity))[order]
+    )
     mass = None if snap.masses is None else np.asarray(snap.masses.to_value(un.mass))[order]
     ids = snap.ids[order]
     mass_table = np.zeros(6)
     starts = np.concatenate([[0], np.cumsum(counts)])
     if mass is not None:
         for t in range(6):
-            m = mass[starts[t]:starts[t + 1]]
+            m = mass[starts[t] : starts[t + 1]]
             if len(m) and (m == m[0]).all() and m[0] != 0:
                 mass_table[t] = m[0]
     tmp = out.with_name(out.name + ".tmp")
@@ -382,14 +442,16 @@ def write_hdf5(path: str | os.PathLike[str], snap: Snapshot,
         h.attrs["MassTable"] = mass_table
         h.attrs["Time"] = time_value(snap)
         h.attrs["Redshift"] = float(snap.meta.get("redshift", snap.meta.get("Redshift", 0.0)))
-        box = 0.0 if snap.box_size is None else \
-            float(np.asarray(snap.box_size.to_value(un.length)).max())
+        box = (
+            0.0
+            if snap.box_size is None
+            else float(np.asarray(snap.box_size.to_value(un.length)).max())
+        )
         h.attrs["BoxSize"] = box
         h.attrs["NumFilesPerSnapshot"] = 1
         for k in ("Omega0", "OmegaLambda", "HubbleParam"):
             h.attrs[k] = 0.0
-        for k in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals",
-                  "Flag_Feedback"):
+        for k in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback"):
             h.attrs[k] = 0
         h.attrs["Flag_DoublePrecision"] = int(pos.dtype == np.float64)
         h.attrs["UnitLength_in_cm"] = float((1 * un.length).to_value(u.cm))
@@ -419,6 +481,12 @@ def write_hdf5(path: str | os.PathLike[str], snap: Snapshot,
     return out
 
 
-register_format(SnapshotFormat(
-    name="hdf5", identify=_identify, read=_read, suffixes=(".hdf5", ".h5", ".h5py", ".he5"),
-    pieces=_pieces))
+register_format(
+    SnapshotFormat(
+        name="hdf5",
+        identify=_identify,
+        read=_read,
+        suffixes=(".hdf5", ".h5", ".h5py", ".he5"),
+        pieces=_pieces,
+    )
+)

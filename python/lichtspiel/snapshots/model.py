@@ -52,9 +52,17 @@ class Family(enum.IntEnum):
 
 
 _FAMILY_NAMES = {
-    "gas": Family.GAS, "halo": Family.HALO, "dm": Family.HALO, "dark matter": Family.HALO,
-    "disk": Family.DISK, "disc": Family.DISK, "bulge": Family.BULGE, "stars": Family.STARS,
-    "star": Family.STARS, "black hole": Family.BLACK_HOLE, "blackhole": Family.BLACK_HOLE,
+    "gas": Family.GAS,
+    "halo": Family.HALO,
+    "dm": Family.HALO,
+    "dark matter": Family.HALO,
+    "disk": Family.DISK,
+    "disc": Family.DISK,
+    "bulge": Family.BULGE,
+    "stars": Family.STARS,
+    "star": Family.STARS,
+    "black hole": Family.BLACK_HOLE,
+    "blackhole": Family.BLACK_HOLE,
     "bh": Family.BLACK_HOLE,
 }
 
@@ -81,9 +89,11 @@ class UnitSystem:
     def from_cgs(cls, length_cm: float, mass_g: float, velocity_cm_s: float) -> UnitSystem:
         """Units given as Gadget's ``UnitLength_in_cm``, ``UnitMass_in_g`` and
         ``UnitVelocity_in_cm_per_s``."""
-        return cls(_named(length_cm * u.cm, (u.kpc, u.Mpc, u.pc, u.cm)),
-                   _named(mass_g * u.g, (u.Unit(1e10 * u.Msun), u.Msun, u.g)),
-                   _named(velocity_cm_s * u.cm / u.s, (u.km / u.s, u.cm / u.s)))
+        return cls(
+            _named(length_cm * u.cm, (u.kpc, u.Mpc, u.pc, u.cm)),
+            _named(mass_g * u.g, (u.Unit(1e10 * u.Msun), u.Msun, u.g)),
+            _named(velocity_cm_s * u.cm / u.s, (u.km / u.s, u.cm / u.s)),
+        )
 
 
 def _named(q: Any, names: tuple[Any, ...]) -> Any:
@@ -163,8 +173,9 @@ class Snapshot:
         if np.shape(self.positions) != (n, 3):
             raise ValueError(f"positions have shape {np.shape(self.positions)}, expected ({n}, 3)")
         if self.velocities is not None and np.shape(self.velocities) != (n, 3):
-            raise ValueError(f"velocities have shape {np.shape(self.velocities)}, "
-                             f"expected ({n}, 3)")
+            raise ValueError(
+                f"velocities have shape {np.shape(self.velocities)}, expected ({n}, 3)"
+            )
         if self.masses is not None and np.shape(self.masses) != (n,):
             raise ValueError(f"masses have shape {np.shape(self.masses)}, expected ({n},)")
         if np.shape(self.family) != (n,):
@@ -189,13 +200,19 @@ class Snapshot:
         Raises `SnapshotError` naming the columns there are when ``name`` is
         not one of them (or the file had no such data).
         """
-        base = {"positions": self.positions, "velocities": self.velocities,
-                "masses": self.masses, "ids": self.ids, "family": self.family}
+        base = {
+            "positions": self.positions,
+            "velocities": self.velocities,
+            "masses": self.masses,
+            "ids": self.ids,
+            "family": self.family,
+        }
         value = base.get(name, self.columns.get(name))
         if value is None:
             have = [k for k, v in base.items() if v is not None] + list(self.columns)
-            raise SnapshotError(self.source, f"column {name!r}",
-                                "one of " + ", ".join(have), "no such column")
+            raise SnapshotError(
+                self.source, f"column {name!r}", "one of " + ", ".join(have), "no such column"
+            )
         return value
 
     def select(self, mask: npt.NDArray[np.bool_] | Family) -> Snapshot:
@@ -206,7 +223,14 @@ class Snapshot:
             positions=self.positions[mask],
             velocities=None if self.velocities is None else self.velocities[mask],
             masses=None if self.masses is None else self.masses[mask],
-            ids=self.ids[mask], family=self.family[mask], time=self.time, units=self.units,
-            box_size=self.box_size, periodic=self.periodic, cosmological=self.cosmological,
+            ids=self.ids[mask],
+            family=self.family[mask],
+            time=self.time,
+            units=self.units,
+            box_size=self.box_size,
+            periodic=self.periodic,
+            cosmological=self.cosmological,
             columns={k: v[mask] for k, v in self.columns.items()},
-            source=self.source, meta=self.meta)
+            source=self.source,
+            meta=self.meta,
+        )

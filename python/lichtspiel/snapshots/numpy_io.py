@@ -45,7 +45,7 @@ def _identify(head: bytes, path: Path) -> bool:
     if head.startswith(_ZIP):
         # An NPZ is a zip of .npy members: the first local header's name says so.
         name_len = int.from_bytes(head[26:28], "little")
-        return head[30:30 + name_len].endswith(b".npy")
+        return head[30 : 30 + name_len].endswith(b".npy")
     return False
 
 
@@ -74,8 +74,12 @@ def read_npy(path: str | os.PathLike[str], options: ReadOptions | None = None) -
                 cols[canonical_name(name)] = np.asarray(v)
     else:
         if arr.ndim != 2 or arr.shape[1] not in _POSITIONAL:
-            raise SnapshotError(str(p), "NPY array", "a structured array or (N, 3|4|6|7) "
-                                "columns x y z [vx vy vz] [mass]", f"shape {arr.shape}")
+            raise SnapshotError(
+                str(p),
+                "NPY array",
+                "a structured array or (N, 3|4|6|7) columns x y z [vx vy vz] [mass]",
+                f"shape {arr.shape}",
+            )
         for j, name in enumerate(_POSITIONAL[arr.shape[1]]):
             cols[name] = np.asarray(arr[:, j], np.float64)
     snaps = snapshot_from_columns(cols, str(p), options)
@@ -96,15 +100,18 @@ def read_npz(path: str | os.PathLike[str], options: ReadOptions | None = None) -
     with _load(p, "NPZ archive") as z:
         pos = _get(z, "positions")
         if pos is None or pos.ndim != 2 or pos.shape[1] != 3:
-            raise SnapshotError(str(p), "array 'positions'", "an (N, 3) array",
-                                "none" if pos is None else f"shape {pos.shape}")
+            raise SnapshotError(
+                str(p),
+                "array 'positions'",
+                "an (N, 3) array",
+                "none" if pos is None else f"shape {pos.shape}",
+            )
         n = len(pos)
         got = {k: _get(z, k) for k in ("velocities", "masses", "ids", "family")}
         for k, v in got.items():
             want = (n, 3) if k == "velocities" else (n,)
             if v is not None and v.shape != want:
-                raise SnapshotError(str(p), f"array {k!r}", f"shape {want}",
-                                    f"shape {v.shape}")
+                raise SnapshotError(str(p), f"array {k!r}", f"shape {want}", f"shape {v.shape}")
         units = options.units or GADGET_UNITS
         how = "assumed" if options.units is None else "given"
         if "units" in z.files:
@@ -112,9 +119,17 @@ def read_npz(path: str | os.PathLike[str], options: ReadOptions | None = None) -
             units = UnitSystem(u.Unit(names[0]), u.Unit(names[1]), u.Unit(names[2]))
             how = "file"
         used = {k for names in _KEYS.values() for k in names} | {
-            "time", "box_size", "periodic", "units", "cosmological"}
-        columns = {k: np.asarray(z[k]) for k in z.files
-                   if k not in used and np.ndim(z[k]) >= 1 and len(z[k]) == n}
+            "time",
+            "box_size",
+            "periodic",
+            "units",
+            "cosmological",
+        }
+        columns = {
+            k: np.asarray(z[k])
+            for k in z.files
+            if k not in used and np.ndim(z[k]) >= 1 and len(z[k]) == n
+        }
         time = float(z["time"]) if "time" in z.files else 0.0
         box = np.asarray(z["box_size"], np.float64) if "box_size" in z.files else None
         periodic = bool(z["periodic"]) if "periodic" in z.files else box is not None
@@ -124,19 +139,30 @@ def read_npz(path: str | os.PathLike[str], options: ReadOptions | None = None) -
         ids = got["ids"]
         return Snapshot(
             positions=u.Quantity(pos, units.length, copy=False),
-            velocities=None if got["velocities"] is None
+            velocities=None
+            if got["velocities"] is None
             else u.Quantity(got["velocities"], units.velocity, copy=False),
-            masses=None if got["masses"] is None
+            masses=None
+            if got["masses"] is None
             else u.Quantity(got["masses"], units.mass, copy=False),
             ids=np.arange(n, dtype=np.uint64) if ids is None else ids.astype(np.uint64),
             family=np.full(n, fallback, np.uint8) if fam is None else fam.astype(np.uint8),
             time=u.Quantity(time, u.dimensionless_unscaled if cosmo else units.time),
             units=units,
-            box_size=None if box is None or not box.any()
+            box_size=None
+            if box is None or not box.any()
             else u.Quantity(np.broadcast_to(box, (3,)).copy(), units.length),
-            periodic=periodic and box is not None, cosmological=cosmo, columns=columns,
-            source=str(p), meta=dict(format="npz", units=how, time_from_file="time" in z.files,
-                                     ids="generated" if ids is None else "file"))
+            periodic=periodic and box is not None,
+            cosmological=cosmo,
+            columns=columns,
+            source=str(p),
+            meta=dict(
+                format="npz",
+                units=how,
+                time_from_file="time" in z.files,
+                ids="generated" if ids is None else "file",
+            ),
+        )
 
 
 def write_npz(path: str | os.PathLike[str], snap: Snapshot) -> Path:
@@ -146,11 +172,13 @@ def write_npz(path: str | os.PathLike[str], snap: Snapshot) -> Path:
 
     un = snap.units
     arrays: dict[str, Any] = {
-        "positions": snap.positions.to_value(un.length), "ids": snap.ids,
-        "family": snap.family, "time": time_value(snap), "periodic": snap.periodic,
+        "positions": snap.positions.to_value(un.length),
+        "ids": snap.ids,
+        "family": snap.family,
+        "time": time_value(snap),
+        "periodic": snap.periodic,
         "cosmological": snap.cosmological,
-        "units": np.array([un.length.to_string(), un.mass.to_string(),
-                           un.velocity.to_string()]),
+        "units": np.array([un.length.to_string(), un.mass.to_string(), un.velocity.to_string()]),
     }
     if snap.velocities is not None:
         arrays["velocities"] = snap.velocities.to_value(un.velocity)
@@ -174,5 +202,6 @@ def _read(path: Path, options: ReadOptions) -> list[Snapshot]:
     return read_npy(path, options) if magic == _NPY else [read_npz(path, options)]
 
 
-register_format(SnapshotFormat(name="npy", identify=_identify, read=_read,
-                               suffixes=(".npy", ".npz")))
+register_format(
+    SnapshotFormat(name="npy", identify=_identify, read=_read, suffixes=(".npy", ".npz"))
+)

@@ -144,31 +144,40 @@ def detect_format(path: str | os.PathLike[str]) -> SnapshotFormat:
         return hits[0]
     if not hits:
         raise SnapshotError(
-            str(p), "file signature",
+            str(p),
+            "file signature",
             "a snapshot format (" + ", ".join(_FORMATS) + ")",
-            f"first bytes {head[:8].hex(' ')}" if head else "an empty file")
-    raise SnapshotError(str(p), "file signature", "one format",
-                        "several: " + ", ".join(f.name for f in hits) + " (pass format=)")
+            f"first bytes {head[:8].hex(' ')}" if head else "an empty file",
+        )
+    raise SnapshotError(
+        str(p),
+        "file signature",
+        "one format",
+        "several: " + ", ".join(f.name for f in hits) + " (pass format=)",
+    )
 
 
 def _format(name: str) -> SnapshotFormat:
     try:
         return _FORMATS[name]
     except KeyError:
-        raise ValueError(f"unknown snapshot format {name!r}; known: {', '.join(_FORMATS)}") \
-            from None
+        raise ValueError(
+            f"unknown snapshot format {name!r}; known: {', '.join(_FORMATS)}"
+        ) from None
 
 
-def read_snapshots(path: str | os.PathLike[str], format: str | None = None,
-                   options: ReadOptions | None = None) -> list[Snapshot]:
+def read_snapshots(
+    path: str | os.PathLike[str], format: str | None = None, options: ReadOptions | None = None
+) -> list[Snapshot]:
     """Every snapshot in one file (or one multi-file Gadget set)."""
     p = resolve(path)
     fmt = _format(format) if format is not None else detect_format(p)
     return fmt.read(p, options or ReadOptions())
 
 
-def read_snapshot(path: str | os.PathLike[str], format: str | None = None,
-                  options: ReadOptions | None = None) -> Snapshot:
+def read_snapshot(
+    path: str | os.PathLike[str], format: str | None = None, options: ReadOptions | None = None
+) -> Snapshot:
     """The one snapshot in ``path``, format detected from the contents.
 
     Examples
@@ -180,8 +189,9 @@ def read_snapshot(path: str | os.PathLike[str], format: str | None = None,
     """
     snaps = read_snapshots(path, format, options)
     if len(snaps) != 1:
-        raise SnapshotError(str(path), "time column", "one snapshot",
-                            f"{len(snaps)} snapshots (use load_run)")
+        raise SnapshotError(
+            str(path), "time column", "one snapshot", f"{len(snaps)} snapshots (use load_run)"
+        )
     return snaps[0]
 
 
@@ -193,16 +203,22 @@ def _candidates(spec: str | os.PathLike[str] | Sequence[str | os.PathLike[str]])
     if isinstance(spec, (str, os.PathLike)):
         s = os.fspath(spec)
         if os.path.isdir(s):
-            return [Path(s, n) for n in os.listdir(s)
-                    if not n.startswith(".") and os.path.isfile(os.path.join(s, n))]
+            return [
+                Path(s, n)
+                for n in os.listdir(s)
+                if not n.startswith(".") and os.path.isfile(os.path.join(s, n))
+            ]
         if glob.has_magic(s):
             return [Path(n) for n in glob.glob(s) if os.path.isfile(n)]
         return [resolve(s)]
     return [Path(x) for x in spec]
 
 
-def load_run(spec: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
-             format: str | None = None, options: ReadOptions | None = None) -> list[Snapshot]:
+def load_run(
+    spec: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+    format: str | None = None,
+    options: ReadOptions | None = None,
+) -> list[Snapshot]:
     """All snapshots of a run, sorted by time.
 
     ``spec`` is a directory, a glob pattern, one file or a list of files.
@@ -213,8 +229,10 @@ def load_run(spec: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
     order is the natural order of the file names and times are 0, 1, 2, ...
     """
     paths = sorted(set(_candidates(spec)), key=_natural_key)
-    explicit = not (isinstance(spec, (str, os.PathLike))
-                    and (os.path.isdir(os.fspath(spec)) or glob.has_magic(os.fspath(spec))))
+    explicit = not (
+        isinstance(spec, (str, os.PathLike))
+        and (os.path.isdir(os.fspath(spec)) or glob.has_magic(os.fspath(spec)))
+    )
     seen: set[Path] = set()
     snaps: list[Snapshot] = []
     for p in paths:
@@ -233,9 +251,12 @@ def load_run(spec: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
         seen.update(pieces)
         snaps.extend(fmt.read(pieces[0], options or ReadOptions()))
     if not snaps:
-        raise SnapshotError(os.fspath(spec) if isinstance(spec, (str, os.PathLike))
-                            else "<file list>", "run", "at least one snapshot file",
-                            "none")
+        raise SnapshotError(
+            os.fspath(spec) if isinstance(spec, (str, os.PathLike)) else "<file list>",
+            "run",
+            "at least one snapshot file",
+            "none",
+        )
     if all(not s.meta.get("time_from_file", True) for s in snaps):
         snaps = [replace(s, time=i * s.units.time) for i, s in enumerate(snaps)]
     # A stable sort keeps file order among equal times.

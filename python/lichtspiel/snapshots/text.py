@@ -28,16 +28,24 @@ from lichtspiel.snapshots.registry import ReadOptions, SnapshotFormat, register_
 __all__ = ["canonical_name", "read_text", "snapshot_from_columns", "write_text"]
 
 _ALIASES = {
-    "x": ("x", "pos_x", "px", "posx", "x_pos"), "y": ("y", "pos_y", "py", "posy", "y_pos"),
+    "x": ("x", "pos_x", "px", "posx", "x_pos"),
+    "y": ("y", "pos_y", "py", "posy", "y_pos"),
     "z": ("z", "pos_z", "pz", "posz", "z_pos"),
-    "vx": ("vx", "vel_x", "velx", "v_x"), "vy": ("vy", "vel_y", "vely", "v_y"),
+    "vx": ("vx", "vel_x", "velx", "v_x"),
+    "vy": ("vy", "vel_y", "vely", "v_y"),
     "vz": ("vz", "vel_z", "velz", "v_z"),
-    "mass": ("mass", "m", "masses"), "id": ("id", "ids", "pid", "particleid", "particleids"),
-    "type": ("type", "family", "ptype", "parttype", "kind"), "time": ("time", "t"),
+    "mass": ("mass", "m", "masses"),
+    "id": ("id", "ids", "pid", "particleid", "particleids"),
+    "type": ("type", "family", "ptype", "parttype", "kind"),
+    "time": ("time", "t"),
 }
 _CANON = {alias: key for key, names in _ALIASES.items() for alias in names}
-_POSITIONAL = {3: ["x", "y", "z"], 4: ["x", "y", "z", "mass"],
-               6: ["x", "y", "z", "vx", "vy", "vz"], 7: ["x", "y", "z", "vx", "vy", "vz", "mass"]}
+_POSITIONAL = {
+    3: ["x", "y", "z"],
+    4: ["x", "y", "z", "mass"],
+    6: ["x", "y", "z", "vx", "vy", "vz"],
+    7: ["x", "y", "z", "vx", "vy", "vz", "mass"],
+}
 _META = re.compile(r"^#\s*(time|t|box|box_?size)\s*[=:]\s*([-+0-9.eE]+)\s*$", re.IGNORECASE)
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(nan|inf)$", re.IGNORECASE)
 
@@ -59,7 +67,7 @@ def _identify(head: bytes, path: Path) -> bool:
         text = head.decode("utf-8", errors="strict" if len(head) < 4096 else "ignore")
     except UnicodeDecodeError:
         return False
-    lines = [ln for ln in text.splitlines()[:-1 if len(head) >= 4096 else None] if ln.strip()]
+    lines = [ln for ln in text.splitlines()[: -1 if len(head) >= 4096 else None] if ln.strip()]
     data = [ln for ln in lines if not ln.lstrip().startswith("#")]
     if not data:
         return False
@@ -115,8 +123,7 @@ def _parse_header(path: Path) -> tuple[list[str] | None, int, dict[str, float], 
                 continue
             comma = "," in s
             toks = _split(s, comma)
-            if not all(_NUMBER.match(t) for t in toks) and not any(
-                    _NUMBER.match(t) for t in toks):
+            if not all(_NUMBER.match(t) for t in toks) and not any(_NUMBER.match(t) for t in toks):
                 names = toks
                 skip += 1
             elif last_comment is not None and len(last_comment) == len(toks):
@@ -149,27 +156,29 @@ def read_text(path: str | os.PathLike[str], options: ReadOptions | None = None) 
                 continue
             toks = _split(s, comma)
             if rows and len(toks) != len(rows[0]):
-                raise SnapshotError(str(p), f"line {i}", f"{len(rows[0])} columns",
-                                    f"{len(toks)}")
+                raise SnapshotError(str(p), f"line {i}", f"{len(rows[0])} columns", f"{len(toks)}")
             rows.append(toks)
             linenos.append(i)
     width = len(rows[0]) if rows else len(names or [])
     if names is None:
         if width not in _POSITIONAL:
-            raise SnapshotError(str(p), "header line", "column names (a header line) "
-                                "for a table that is not x y z [vx vy vz] [mass]",
-                                f"{width} unnamed columns")
+            raise SnapshotError(
+                str(p),
+                "header line",
+                "column names (a header line) for a table that is not x y z [vx vy vz] [mass]",
+                f"{width} unnamed columns",
+            )
         names = _POSITIONAL[width]
     if len(names) != width:
-        raise SnapshotError(str(p), "header line", f"{width} column names",
-                            f"{len(names)}: {' '.join(names)}")
+        raise SnapshotError(
+            str(p), "header line", f"{width} column names", f"{len(names)}: {' '.join(names)}"
+        )
     table = np.array(rows, dtype=str).reshape(len(rows), width)
     columns: dict[str, np.ndarray] = {}
     for j, name in enumerate(names):
         key = canonical_name(name)
         if key in columns:
-            raise SnapshotError(str(p), f"column {name!r}", "unique column names",
-                                f"{key!r} twice")
+            raise SnapshotError(str(p), f"column {name!r}", "unique column names", f"{key!r} twice")
         if key == "type":
             columns[key] = table[:, j]
             continue
@@ -177,10 +186,15 @@ def read_text(path: str | os.PathLike[str], options: ReadOptions | None = None) 
             columns[key] = table[:, j].astype(np.float64)
         except ValueError:
             bad = next(i for i, t in enumerate(table[:, j]) if not _NUMBER.match(t))
-            raise SnapshotError(str(p), f"line {linenos[bad]}, column {name!r}", "a number",
-                                repr(str(table[bad, j]))) from None
-    return snapshot_from_columns(columns, str(p), options, meta.get("time"), meta.get("box"),
-                                 lines=linenos)
+            raise SnapshotError(
+                str(p),
+                f"line {linenos[bad]}, column {name!r}",
+                "a number",
+                repr(str(table[bad, j])),
+            ) from None
+    return snapshot_from_columns(
+        columns, str(p), options, meta.get("time"), meta.get("box"), lines=linenos
+    )
 
 
 def _family(values: np.ndarray, source: str, lines: Sequence[int] | None) -> np.ndarray:
@@ -199,16 +213,23 @@ def _family(values: np.ndarray, source: str, lines: Sequence[int] | None) -> np.
         except ValueError:
             i = int(np.flatnonzero(inverse == k)[0])
             where = f"line {lines[i]}, column 'type'" if lines else "column 'type'"
-            raise SnapshotError(source, where,
-                                "a family (gas, halo, disk, bulge, stars, bh) or 0..5",
-                                repr(str(name))) from None
+            raise SnapshotError(
+                source,
+                where,
+                "a family (gas, halo, disk, bulge, stars, bh) or 0..5",
+                repr(str(name)),
+            ) from None
     return codes[inverse]
 
 
-def snapshot_from_columns(columns: Mapping[str, np.ndarray], source: str,
-                          options: ReadOptions, time: float | None = None,
-                          box: float | None = None,
-                          lines: Sequence[int] | None = None) -> list[Snapshot]:
+def snapshot_from_columns(
+    columns: Mapping[str, np.ndarray],
+    source: str,
+    options: ReadOptions,
+    time: float | None = None,
+    box: float | None = None,
+    lines: Sequence[int] | None = None,
+) -> list[Snapshot]:
     """Snapshots from named 1-D columns (standard names: see `canonical_name`).
 
     Shared by the text and NPY readers. A ``time`` column splits the rows
@@ -217,12 +238,21 @@ def snapshot_from_columns(columns: Mapping[str, np.ndarray], source: str,
     cols = dict(columns)
     missing = [k for k in ("x", "y", "z") if k not in cols]
     if missing:
-        raise SnapshotError(source, "columns", "x, y and z",
-                            f"no {', '.join(missing)} among: {', '.join(cols) or 'none'}")
+        raise SnapshotError(
+            source,
+            "columns",
+            "x, y and z",
+            f"no {', '.join(missing)} among: {', '.join(cols) or 'none'}",
+        )
     n = len(cols["x"])
     units = options.units or GADGET_UNITS
-    fam = _family(cols["type"], source, lines) if "type" in cols else np.full(
-        n, int(options.family if options.family is not None else Family.STARS), np.uint8)
+    fam = (
+        _family(cols["type"], source, lines)
+        if "type" in cols
+        else np.full(
+            n, int(options.family if options.family is not None else Family.STARS), np.uint8
+        )
+    )
     times = cols.get("time")
     groups: list[tuple[float | None, np.ndarray]]
     if times is not None:
@@ -235,31 +265,51 @@ def snapshot_from_columns(columns: Mapping[str, np.ndarray], source: str,
     out = []
     for t, rows in groups:
         pos = np.stack([cols["x"][rows], cols["y"][rows], cols["z"][rows]], axis=1)
-        vel = np.stack([cols["vx"][rows], cols["vy"][rows], cols["vz"][rows]], axis=1) \
-            if has_vel else None
+        vel = (
+            np.stack([cols["vx"][rows], cols["vy"][rows], cols["vz"][rows]], axis=1)
+            if has_vel
+            else None
+        )
         if "id" in cols:
             idv = cols["id"][rows]
             if (idv < 0).any() or (idv != np.round(idv)).any():
-                raise SnapshotError(source, "column 'id'", "non-negative integers",
-                                    repr(idv[(idv < 0) | (idv != np.round(idv))][0].item()))
+                raise SnapshotError(
+                    source,
+                    "column 'id'",
+                    "non-negative integers",
+                    repr(idv[(idv < 0) | (idv != np.round(idv))][0].item()),
+                )
             ids = idv.astype(np.uint64)
             if len(np.unique(ids)) != len(ids):
-                raise SnapshotError(source, "column 'id'", "unique IDs within a snapshot",
-                                    "repeated IDs")
+                raise SnapshotError(
+                    source, "column 'id'", "unique IDs within a snapshot", "repeated IDs"
+                )
         else:
             ids = np.arange(len(rows), dtype=np.uint64)
         extra = {k: v[rows] for k, v in cols.items() if k not in standard}
-        out.append(Snapshot(
-            positions=u.Quantity(pos, units.length, copy=False),
-            velocities=None if vel is None else u.Quantity(vel, units.velocity, copy=False),
-            masses=u.Quantity(cols["mass"][rows], units.mass, copy=False)
-            if "mass" in cols else None,
-            ids=ids, family=fam[rows], time=u.Quantity(t or 0.0, units.time), units=units,
-            box_size=None if box is None else u.Quantity(np.full(3, box), units.length),
-            periodic=box is not None, columns=extra, source=source,
-            meta=dict(format="text", units="assumed" if options.units is None else "given",
-                      ids="file" if "id" in cols else "generated",
-                      time_from_file=t is not None)))
+        out.append(
+            Snapshot(
+                positions=u.Quantity(pos, units.length, copy=False),
+                velocities=None if vel is None else u.Quantity(vel, units.velocity, copy=False),
+                masses=u.Quantity(cols["mass"][rows], units.mass, copy=False)
+                if "mass" in cols
+                else None,
+                ids=ids,
+                family=fam[rows],
+                time=u.Quantity(t or 0.0, units.time),
+                units=units,
+                box_size=None if box is None else u.Quantity(np.full(3, box), units.length),
+                periodic=box is not None,
+                columns=extra,
+                source=source,
+                meta=dict(
+                    format="text",
+                    units="assumed" if options.units is None else "given",
+                    ids="file" if "id" in cols else "generated",
+                    time_from_file=t is not None,
+                ),
+            )
+        )
     return out
 
 
@@ -291,8 +341,7 @@ def write_text(path: str | os.PathLike[str], snap: Snapshot, comma: bool = False
             f.write(f"# box = {float(snap.box_size.to_value(un.length).max())!r}\n")
         f.write(sep.join(k for k, _ in cols) + "\n")
         fmt = sep.join("%d" if np.asarray(v).dtype.kind in "iu" else "%.17g" for _, v in cols)
-        np.savetxt(f, np.column_stack([np.asarray(v, dtype=np.float64) for _, v in cols]),
-                   fmt=fmt)
+        np.savetxt(f, np.column_stack([np.asarray(v, dtype=np.float64) for _, v in cols]), fmt=fmt)
     return out
 
 
@@ -300,5 +349,11 @@ def _read(path: Path, options: ReadOptions) -> list[Snapshot]:
     return read_text(path, options)
 
 
-register_format(SnapshotFormat(name="text", identify=_identify, read=_read,
-                               suffixes=(".txt", ".csv", ".dat", ".tsv", ".asc")))
+register_format(
+    SnapshotFormat(
+        name="text",
+        identify=_identify,
+        read=_read,
+        suffixes=(".txt", ".csv", ".dat", ".tsv", ".asc"),
+    )
+)
