@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from lichtspiel import rib
+from lichtspiel.errors import GeomError, LichtspielError
 from lichtspiel.geom.iso import marching_cubes
 from lichtspiel.geom.mesh import Mesh
 
@@ -187,7 +188,7 @@ def test_same_topology_as_scikit_image(case):
     ],
 )
 def test_bad_shapes_are_value_errors(volume, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(GeomError, match=match):
         marching_cubes(volume, 0.0)
 
 
@@ -195,25 +196,29 @@ def test_bad_shapes_are_value_errors(volume, match):
 def test_non_finite_samples_are_value_errors(bad):
     vol = np.zeros((4, 5, 6), dtype=np.float32)
     vol[2, 3, 4] = bad
-    with pytest.raises(ValueError, match=r"index \[2, 3, 4\]"):
+    with pytest.raises(GeomError, match=r"index \[2, 3, 4\]") as info:
         marching_cubes(vol, 0.5)
+    # One base class for every error lichtspiel raises on purpose, and still
+    # a ValueError for numpy-style callers.
+    assert isinstance(info.value, LichtspielError)
+    assert isinstance(info.value, ValueError)
 
 
 def test_bad_arguments():
     vol = np.zeros((3, 3, 3))
-    with pytest.raises(ValueError, match="level"):
+    with pytest.raises(GeomError, match="level"):
         marching_cubes(vol, math.nan)
-    with pytest.raises(ValueError, match="spacing"):
+    with pytest.raises(GeomError, match="spacing"):
         marching_cubes(vol, 0.0, spacing=(1, 0, 1))
-    with pytest.raises(ValueError, match="spacing"):
+    with pytest.raises(GeomError, match="spacing"):
         marching_cubes(vol, 0.0, spacing=(1, 1))
-    with pytest.raises(ValueError, match="origin"):
+    with pytest.raises(GeomError, match="origin"):
         marching_cubes(vol, 0.0, origin=(0, math.inf, 0))
-    with pytest.raises(ValueError, match="method"):
+    with pytest.raises(GeomError, match="method"):
         marching_cubes(vol, 0.0, method="lorensen")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="real"):
         marching_cubes(vol.astype(complex), 0.0)
-    with pytest.raises(ValueError, match="threads"):
+    with pytest.raises(GeomError, match="threads"):
         marching_cubes(vol, 0.0, threads=0)
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lichtspiel.errors import GeomError, LichtspielError
 from lichtspiel.geom import pointcloud, recon
 from lichtspiel.geom.mesh import Mesh
 
@@ -208,23 +209,24 @@ def test_point_cloud_object_is_accepted() -> None:
 @pytest.mark.parametrize("name", sorted(ALGORITHMS))
 def test_bad_input(name: str) -> None:
     f = ALGORITHMS[name]
-    with pytest.raises(ValueError, match="empty"):
+    with pytest.raises(GeomError, match="empty") as info:
         f(np.zeros((0, 3)))
+    assert isinstance(info.value, LichtspielError)
     bad = fibonacci_sphere(50)
     bad[7, 1] = np.nan
-    with pytest.raises(ValueError, match="point 7"):
+    with pytest.raises(GeomError, match="point 7"):
         f(bad)
     bad[7, 1] = np.inf
-    with pytest.raises(ValueError, match="point 7"):
+    with pytest.raises(GeomError, match="point 7"):
         f(bad)
-    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+    with pytest.raises(GeomError, match=r"\(N, 3\)"):
         f(np.zeros((10, 2)))
     pts = fibonacci_sphere(50)
-    with pytest.raises(ValueError, match="one normal per point"):
+    with pytest.raises(GeomError, match="one normal per point"):
         f(pts, normals=pts[:10])
     zero = pts.copy()
     zero[3] = 0
-    with pytest.raises(ValueError, match="normal 3"):
+    with pytest.raises(GeomError, match="normal 3"):
         f(pts, normals=zero)
     # Documented results: no faces for clouds without three distinct,
     # non-collinear points.
@@ -244,13 +246,13 @@ def test_bad_input(name: str) -> None:
 def test_bad_radii() -> None:
     pts = fibonacci_sphere(50)
     for radii in ([-1.0], [0.0], [float("nan")], [float("inf")], []):
-        with pytest.raises(ValueError, match=r"radius|radii"):
+        with pytest.raises(GeomError, match=r"radius|radii"):
             recon.ball_pivoting(pts, radii=radii)
-    with pytest.raises(ValueError, match="radius"):
+    with pytest.raises(GeomError, match="radius"):
         recon.pivoting_circles(pts, radius=-2.0)
-    with pytest.raises(ValueError, match="k must be"):
+    with pytest.raises(GeomError, match="k must be"):
         recon.estimate_normals(pts, k=1)
-    with pytest.raises(ValueError, match="distinct"):
+    with pytest.raises(GeomError, match="distinct"):
         recon.mean_spacing(np.ones((5, 3)))
 
 
@@ -333,7 +335,7 @@ def test_read_pcd_ascii_and_binary(tmp_path: Path) -> None:
         assert c.normals is None
     c = tmp_path / "c.pcd"
     c.write_text(head + "DATA binary_compressed\n")
-    with pytest.raises(ValueError, match="binary_compressed"):
+    with pytest.raises(GeomError, match="binary_compressed"):
         pointcloud.read(c)
 
 
@@ -361,9 +363,9 @@ def test_read_off_obj_xyz(tmp_path: Path) -> None:
             assert np.allclose(c.normals, NRM)
     bad = tmp_path / "bad.xyz"
     bad.write_text("1 2 3\n4 5 x\n")
-    with pytest.raises(ValueError, match=r"bad.xyz:2"):
+    with pytest.raises(GeomError, match=r"bad.xyz:2"):
         pointcloud.read(bad)
-    with pytest.raises(ValueError, match="unknown point-cloud format"):
+    with pytest.raises(GeomError, match="unknown point-cloud format"):
         pointcloud.read(xyz, format="las")
 
 

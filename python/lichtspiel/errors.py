@@ -6,9 +6,12 @@ caller can catch them all at once; I/O problems stay `OSError`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 from lichtspiel._core import LichtspielError, RibError, ShaderError
 
-__all__ = ["LichtspielError", "RibError", "ShaderError", "SnapshotError"]
+__all__ = ["GeomError", "LichtspielError", "RibError", "ShaderError", "SnapshotError"]
 
 
 class SnapshotError(LichtspielError):
@@ -26,3 +29,25 @@ class SnapshotError(LichtspielError):
         self.expected = expected
         self.found = found
         super().__init__(f"{path}: {block}: expected {expected}, found {found}")
+
+
+class GeomError(LichtspielError, ValueError):
+    """Bad input to the geometry toolkit (`lichtspiel.geom`).
+
+    Raised for grids, clouds, meshes and point-cloud files that cannot be
+    used: wrong shapes or dtypes, NaN or infinite values, empty or
+    degenerate clouds, malformed files. The message says what was expected
+    and what was found. It is also a `ValueError`, so code written against
+    the plain-numpy convention keeps working.
+    """
+
+
+@contextmanager
+def native_geom_errors() -> Iterator[None]:
+    """Re-raise the native geometry kernels' `ValueError` as `GeomError`."""
+    try:
+        yield
+    except GeomError:
+        raise
+    except ValueError as e:
+        raise GeomError(str(e)) from None

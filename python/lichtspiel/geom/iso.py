@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lichtspiel import _core
+from lichtspiel.errors import GeomError, native_geom_errors
 from lichtspiel.geom.mesh import Mesh
 
 __all__ = ["Method", "marching_cubes"]
@@ -53,10 +54,10 @@ def _triple(value: float | Sequence[float], name: str) -> tuple[float, float, fl
     else:
         items = tuple(float(x) for x in value)
         if len(items) != 3:
-            raise ValueError(f"{name} must have 3 entries (one per axis), found {len(items)}")
+            raise GeomError(f"{name} must have 3 entries (one per axis), found {len(items)}")
         v = (items[0], items[1], items[2])
     if not all(math.isfinite(x) for x in v):
-        raise ValueError(f"{name} must be finite, found {v}")
+        raise GeomError(f"{name} must be finite, found {v}")
     return v
 
 
@@ -96,7 +97,7 @@ def marching_cubes(
 
     Raises
     ------
-    ValueError
+    GeomError
         For a volume that is not 3-D, smaller than 2 along an axis, or holds
         NaN or infinity (the message names the first such index); a level,
         spacing or origin that is not finite, a spacing that is not
@@ -112,18 +113,19 @@ def marching_cubes(
             raise TypeError(f"the volume must hold real numbers, found dtype {a.dtype}")
         a = a.astype(np.float64)
     if a.ndim != 3:
-        raise ValueError(f"the volume must be 3-D, found shape {a.shape}")
+        raise GeomError(f"the volume must be 3-D, found shape {a.shape}")
     a = np.ascontiguousarray(a)
     lvl = float(level)
     if not math.isfinite(lvl):
-        raise ValueError(f"the level must be finite, found {lvl}")
+        raise GeomError(f"the level must be finite, found {lvl}")
     s = _triple(spacing, "spacing")
     if not all(x > 0 for x in s):
-        raise ValueError(f"spacing must be positive, found {s}")
+        raise GeomError(f"spacing must be positive, found {s}")
     o = _triple(origin, "origin")
     if method not in ("mc33", "tetra"):
-        raise ValueError(f"method must be 'mc33' or 'tetra', found {method!r}")
+        raise GeomError(f"method must be 'mc33' or 'tetra', found {method!r}")
     if threads is not None and threads < 1:
-        raise ValueError(f"threads must be at least 1, found {threads}")
-    vertices, faces, normals = _core.iso_surface(a, lvl, s, o, method, threads)
+        raise GeomError(f"threads must be at least 1, found {threads}")
+    with native_geom_errors():
+        vertices, faces, normals = _core.iso_surface(a, lvl, s, o, method, threads)
     return Mesh._trusted(vertices, faces, normals)

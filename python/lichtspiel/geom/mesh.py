@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lichtspiel.errors import GeomError
+
 __all__ = ["Mesh", "concatenate"]
 
 FloatArray = npt.NDArray[np.floating[Any]]
@@ -53,7 +55,7 @@ class Mesh:
 
     Raises
     ------
-    ValueError
+    GeomError
         If the shapes are wrong or a face names a vertex that does not exist.
     """
 
@@ -73,23 +75,23 @@ class Mesh:
         if v.dtype not in (np.float32, np.float64):
             v = v.astype(np.float64)
         if v.ndim != 2 or v.shape[1] != 3:
-            raise ValueError(f"vertices must have shape (N, 3), found {v.shape}")
+            raise GeomError(f"vertices must have shape (N, 3), found {v.shape}")
         f = np.asarray(faces)
         if f.size == 0:
             f = f.reshape(0, 3).astype(np.int64)
         if not np.issubdtype(f.dtype, np.integer):
-            raise ValueError(f"faces must be integers, found dtype {f.dtype}")
+            raise GeomError(f"faces must be integers, found dtype {f.dtype}")
         if f.ndim != 2 or f.shape[1] != 3:
-            raise ValueError(f"faces must have shape (M, 3), found {f.shape}")
+            raise GeomError(f"faces must have shape (M, 3), found {f.shape}")
         if f.size and (int(f.min()) < 0 or int(f.max()) >= len(v)):
-            raise ValueError(
+            raise GeomError(
                 f"faces index vertices 0..{len(v) - 1}, found {int(f.min())}..{int(f.max())}"
             )
         n: FloatArray | None = None
         if normals is not None:
             n = np.asarray(normals)
             if n.shape != v.shape:
-                raise ValueError(
+                raise GeomError(
                     f"normals must have the shape of vertices {v.shape}, found {n.shape}"
                 )
         self.vertices = v
@@ -121,10 +123,10 @@ class Mesh:
     def bounds(self) -> tuple[FloatArray, FloatArray]:
         """The (min, max) corners of the axis-aligned bounding box.
 
-        Raises `ValueError` for a mesh without vertices.
+        Raises `GeomError` for a mesh without vertices.
         """
         if len(self.vertices) == 0:
-            raise ValueError("an empty mesh has no bounds")
+            raise GeomError("an empty mesh has no bounds")
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
     def _corners(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -302,7 +304,7 @@ class Mesh:
         from lichtspiel.ri import Ri
 
         if chunk_faces < 1:
-            raise ValueError(f"chunk_faces must be at least 1, found {chunk_faces}")
+            raise GeomError(f"chunk_faces must be at least 1, found {chunk_faces}")
         main = os.fspath(path)
         written = [main]
         r = Ri()

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lichtspiel.errors import GeomError
+
 __all__ = ["FORMATS", "PointCloud", "detect", "read"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -50,9 +52,9 @@ class PointCloud:
 
     def __post_init__(self) -> None:
         if self.points.ndim != 2 or self.points.shape[1] != 3:
-            raise ValueError(f"points must have shape (N, 3), found {self.points.shape}")
+            raise GeomError(f"points must have shape (N, 3), found {self.points.shape}")
         if self.normals is not None and self.normals.shape != self.points.shape:
-            raise ValueError(
+            raise GeomError(
                 f"normals must have the shape of points {self.points.shape}, "
                 f"found {self.normals.shape}"
             )
@@ -71,7 +73,7 @@ class PointCloud:
 
 def _cloud(cols: FloatArray, path: str) -> PointCloud:
     if cols.ndim != 2 or cols.shape[1] < 3:
-        raise ValueError(f"{path}: expected at least 3 numbers a point, found {cols.shape}")
+        raise GeomError(f"{path}: expected at least 3 numbers a point, found {cols.shape}")
     pts = np.ascontiguousarray(cols[:, :3], dtype=np.float64)
     nrm = np.ascontiguousarray(cols[:, 3:6], dtype=np.float64) if cols.shape[1] >= 6 else None
     return PointCloud(pts, nrm)
@@ -88,13 +90,13 @@ def _numbers(lines: list[str], path: str, first_line: int) -> FloatArray:
         try:
             row = [float(x) for x in s]
         except ValueError:
-            raise ValueError(
+            raise GeomError(
                 f"{path}:{first_line + i}: expected numbers, found {line.strip()!r}"
             ) from None
         if width < 0:
             width = len(row)
         elif len(row) != width:
-            raise ValueError(f"{path}:{first_line + i}: expected {width} numbers, found {len(row)}")
+            raise GeomError(f"{path}:{first_line + i}: expected {width} numbers, found {len(row)}")
         rows.append(row)
     if not rows:
         return np.zeros((0, 3))
@@ -114,25 +116,25 @@ def read_off(path: str) -> PointCloud:
         lines = [(i + 1, ln.split("#", 1)[0].strip()) for i, ln in enumerate(f)]
     lines = [(i, ln) for i, ln in lines if ln]
     if not lines:
-        raise ValueError(f"{path}: empty OFF file")
+        raise GeomError(f"{path}: empty OFF file")
     _, head = lines[0]
     m = re.match(r"^(ST)?(C)?(N)?(4)?(n)?OFF\b(.*)$", head)
     if not m:
-        raise ValueError(f"{path}:1: expected an OFF header, found {head!r}")
+        raise GeomError(f"{path}:1: expected an OFF header, found {head!r}")
     has_normals = m.group(3) is not None
     rest = m.group(6).split()
     body = lines[1:]
     if not rest:
         if not body:
-            raise ValueError(f"{path}: OFF file without counts")
+            raise GeomError(f"{path}: OFF file without counts")
         rest = body[0][1].split()
         body = body[1:]
     try:
         nv = int(rest[0])
     except (ValueError, IndexError):
-        raise ValueError(f"{path}: expected vertex count, found {' '.join(rest)!r}") from None
+        raise GeomError(f"{path}: expected vertex count, found {' '.join(rest)!r}") from None
     if len(body) < nv:
-        raise ValueError(f"{path}: expected {nv} vertices, found {len(body)} lines")
+        raise GeomError(f"{path}: expected {nv} vertices, found {len(body)} lines")
     cols = _numbers([ln for _, ln in body[:nv]], path, body[0][0] if body else 1)
     if len(cols) and not has_normals:
         cols = cols[:, :3]
@@ -152,11 +154,11 @@ def read_obj(path: str) -> PointCloud:
             try:
                 xyz = [float(x) for x in s[1:4]]
             except ValueError:
-                raise ValueError(
+                raise GeomError(
                     f"{path}:{i + 1}: expected numbers, found {line.strip()!r}"
                 ) from None
             if len(xyz) != 3:
-                raise ValueError(f"{path}:{i + 1}: expected 3 coordinates, found {len(xyz)}")
+                raise GeomError(f"{path}:{i + 1}: expected 3 coordinates, found {len(xyz)}")
             (v if s[0] == "v" else vn).append(xyz)
     pts = np.asarray(v, dtype=np.float64).reshape(-1, 3)
     nrm = np.asarray(vn, dtype=np.float64).reshape(-1, 3) if len(vn) == len(v) and vn else None
@@ -175,7 +177,7 @@ def _pick(table: Any, names: list[str], path: str) -> PointCloud:
     """x y z (and nx ny nz when all three exist) from a structured table."""
     for c in "xyz":
         if c not in names:
-            raise ValueError(f"{path}: vertices have no '{c}' property (found {names})")
+            raise GeomError(f"{path}: vertices have no '{c}' property (found {names})")
     pts = np.stack([np.asarray(table[c], dtype=np.float64) for c in "xyz"], axis=1)
     nrm = None
     if all(c in names for c in ("nx", "ny", "nz")):
@@ -191,7 +193,7 @@ def read_ply(path: str) -> PointCloud:
         data = f.read()
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
-        raise ValueError(f"{path}: not a PLY file (no 'ply' ... 'end_header')")
+        raise GeomError(f"{path}: not a PLY file (no 'ply' ... 'end_header')")
     nl = data.find(b"\n", end)
     body = data[nl + 1 :] if nl >= 0 else b""
     header = data[:end].decode("ascii", errors="replace").splitlines()
@@ -211,10 +213,10 @@ def read_ply(path: str) -> PointCloud:
             else:
                 elements[-1][2].append((s[2], s[1], None))
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise ValueError(f"{path}: unknown PLY format {fmt!r}")
+        raise GeomError(f"{path}: unknown PLY format {fmt!r}")
     names = [e[0] for e in elements]
     if "vertex" not in names:
-        raise ValueError(f"{path}: no vertex element")
+        raise GeomError(f"{path}: no vertex element")
     if fmt == "ascii":
         rows = body.decode("ascii", errors="replace").splitlines()
         skip = 0
@@ -222,10 +224,10 @@ def read_ply(path: str) -> PointCloud:
             if name == "vertex":
                 cols = [p[0] for p in props]
                 if any(p[2] is not None for p in props):
-                    raise ValueError(f"{path}: list properties in vertices are not supported")
+                    raise GeomError(f"{path}: list properties in vertices are not supported")
                 arr = _numbers(rows[skip : skip + count], path, len(header) + 2 + skip)
                 if len(arr) != count:
-                    raise ValueError(f"{path}: expected {count} vertices, found {len(arr)}")
+                    raise GeomError(f"{path}: expected {count} vertices, found {len(arr)}")
                 return _pick({c: arr[:, i] for i, c in enumerate(cols)}, cols, path)
             skip += count
     order = "<" if fmt == "binary_little_endian" else ">"
@@ -233,13 +235,13 @@ def read_ply(path: str) -> PointCloud:
     for name, count, props in elements:
         if any(p[2] is not None for p in props):
             if name == "vertex":
-                raise ValueError(f"{path}: list properties in vertices are not supported")
-            raise ValueError(f"{path}: element {name!r} with lists before the vertices")
+                raise GeomError(f"{path}: list properties in vertices are not supported")
+            raise GeomError(f"{path}: element {name!r} with lists before the vertices")
         dt = np.dtype([(p[0], order + _PLY_TYPES[p[1]]) for p in props])
         if name == "vertex":
             need = dt.itemsize * count
             if len(body) - offset < need:
-                raise ValueError(f"{path}: truncated: {count} vertices need {need} bytes")
+                raise GeomError(f"{path}: truncated: {count} vertices need {need} bytes")
             table = np.frombuffer(body, dtype=dt, count=count, offset=offset)
             return _pick(table, [p[0] for p in props], path)
         offset += dt.itemsize * count
@@ -276,7 +278,7 @@ def read_pcd(path: str) -> PointCloud:
         if key.upper() == "DATA":
             break
     if "FIELDS" not in head or "DATA" not in head:
-        raise ValueError(f"{path}: not a PCD file (no FIELDS / DATA header)")
+        raise GeomError(f"{path}: not a PCD file (no FIELDS / DATA header)")
     fields = head["FIELDS"]
     n = len(fields)
     sizes = [int(x) for x in head.get("SIZE", ["4"] * n)]
@@ -292,9 +294,9 @@ def read_pcd(path: str) -> PointCloud:
         for name, c in zip(fields, counts, strict=True):
             cols += [name] if c == 1 else [f"{name}_{i}" for i in range(c)]
         if len(arr) != npts:
-            raise ValueError(f"{path}: expected {npts} points, found {len(arr)}")
+            raise GeomError(f"{path}: expected {npts} points, found {len(arr)}")
         if arr.size and arr.shape[1] != len(cols):
-            raise ValueError(f"{path}: expected {len(cols)} values a point, found {arr.shape[1]}")
+            raise GeomError(f"{path}: expected {len(cols)} values a point, found {arr.shape[1]}")
         if arr.size:
             table = {c: arr[:, i] for i, c in enumerate(cols)}
         else:
@@ -309,12 +311,12 @@ def read_pcd(path: str) -> PointCloud:
                 ]
             )
         except KeyError as e:
-            raise ValueError(f"{path}: unsupported PCD field type {e.args[0]}") from None
+            raise GeomError(f"{path}: unsupported PCD field type {e.args[0]}") from None
         if len(data) - pos < dt.itemsize * npts:
-            raise ValueError(f"{path}: truncated: {npts} points need {dt.itemsize * npts} bytes")
+            raise GeomError(f"{path}: truncated: {npts} points need {dt.itemsize * npts} bytes")
         rows = np.frombuffer(data, dtype=dt, count=npts, offset=pos)
         return _pick(rows, list(fields), path)
-    raise ValueError(f"{path}: PCD DATA {kind!r} is not supported (use ascii or binary)")
+    raise GeomError(f"{path}: PCD DATA {kind!r} is not supported (use ascii or binary)")
 
 
 #: Format name -> reader.
@@ -360,12 +362,12 @@ def read(path: str | os.PathLike[str], format: str | None = None) -> PointCloud:
 
     Raises
     ------
-    ValueError
+    GeomError
         If the file is malformed (the message names the file and, for text
         formats, the line) or the format is unknown.
     """
     p = os.fspath(path)
     fmt = detect(p) if format is None else format.lower()
     if fmt not in FORMATS:
-        raise ValueError(f"unknown point-cloud format {format!r}; known: {sorted(FORMATS)}")
+        raise GeomError(f"unknown point-cloud format {format!r}; known: {sorted(FORMATS)}")
     return FORMATS[fmt](p)

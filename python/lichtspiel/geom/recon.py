@@ -43,6 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lichtspiel import _core
+from lichtspiel.errors import GeomError, native_geom_errors
 from lichtspiel.geom.mesh import Mesh
 from lichtspiel.geom.pointcloud import PointCloud
 
@@ -76,7 +77,7 @@ DEFAULT_CIRCLE_FACTOR = 2.5
 def _vec3(name: str, a: npt.ArrayLike) -> FloatArray:
     arr = np.ascontiguousarray(a, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (N, 3), found {arr.shape}")
+        raise GeomError(f"{name} must have shape (N, 3), found {arr.shape}")
     return arr
 
 
@@ -94,11 +95,12 @@ def _split(points: Points, normals: npt.ArrayLike | None) -> tuple[FloatArray, F
 def mean_spacing(points: Points) -> float:
     """The mean distance from a point to its nearest distinct neighbour.
 
-    Raises `ValueError` for an empty or non-finite cloud, or one with fewer
+    Raises `GeomError` for an empty or non-finite cloud, or one with fewer
     than two distinct points.
     """
     p, _ = _split(points, None)
-    return _core.recon_mean_spacing(p)
+    with native_geom_errors():
+        return _core.recon_mean_spacing(p)
 
 
 def default_radii(points: Points) -> list[float]:
@@ -129,7 +131,8 @@ def estimate_normals(points: Points, k: int = DEFAULT_K) -> FloatArray:
         (N, 3) float64.
     """
     p, _ = _split(points, None)
-    return _core.recon_estimate_normals(p, int(k))
+    with native_geom_errors():
+        return _core.recon_estimate_normals(p, int(k))
 
 
 def orient_normals(points: Points, normals: npt.ArrayLike, k: int = DEFAULT_K) -> FloatArray:
@@ -137,7 +140,8 @@ def orient_normals(points: Points, normals: npt.ArrayLike, k: int = DEFAULT_K) -
     `estimate_normals` orients), e.g. for scans whose normals face the sensor."""
     p, n = _split(points, normals)
     assert n is not None
-    return _core.recon_orient_normals(p, n, int(k))
+    with native_geom_errors():
+        return _core.recon_orient_normals(p, n, int(k))
 
 
 def _mesh(points: FloatArray, result: tuple[Any, Any]) -> Mesh:
@@ -176,7 +180,8 @@ def ball_pivoting(
     """
     p, n = _split(points, normals)
     rs = None if radii is None else [float(r) for r in radii]
-    return _mesh(p, _core.recon_ball_pivoting(p, rs, n))
+    with native_geom_errors():
+        return _mesh(p, _core.recon_ball_pivoting(p, rs, n))
 
 
 def ipd(points: Points, normals: npt.ArrayLike | None = None) -> Mesh:
@@ -195,7 +200,8 @@ def ipd(points: Points, normals: npt.ArrayLike | None = None) -> Mesh:
         (N, 3) outward normals; ``None``: the cloud's, or `estimate_normals`.
     """
     p, n = _split(points, normals)
-    return _mesh(p, _core.recon_ipd(p, n))
+    with native_geom_errors():
+        return _mesh(p, _core.recon_ipd(p, n))
 
 
 def pivoting_circles(
@@ -219,7 +225,10 @@ def pivoting_circles(
         (N, 3) outward normals; ``None``: the cloud's, or `estimate_normals`.
     """
     p, n = _split(points, normals)
-    return _mesh(p, _core.recon_pivoting_circles(p, None if radius is None else float(radius), n))
+    with native_geom_errors():
+        return _mesh(
+            p, _core.recon_pivoting_circles(p, None if radius is None else float(radius), n)
+        )
 
 
 @dataclass(frozen=True)
@@ -255,7 +264,8 @@ class Topology:
 def topology(mesh: Mesh) -> Topology:
     """Edge, boundary and manifold counts of `mesh` (computed in Rust)."""
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
-    return Topology(**_core.recon_topology(mesh.n_vertices, faces))
+    with native_geom_errors():
+        return Topology(**_core.recon_topology(mesh.n_vertices, faces))
 
 
 def holes(mesh: Mesh) -> int:
