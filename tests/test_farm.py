@@ -292,6 +292,34 @@ def test_a_movie_on_two_workers_matches_its_serial_render(client, tmp_path):
     assert _leftovers(tmp_path / "farm" / "frames") == []
 
 
+def test_a_worker_builds_a_movie_once_whatever_folder_its_jobs_write(tmp_path):
+    """Building the movie (simulating the run) costs far more than a frame:
+    jobs of the same configuration reuse it, wherever their frames go, and
+    each job still writes its temporaries beside its own frame."""
+    from dataclasses import replace
+
+    from lichtspiel.movie_cli import parse_config
+
+    cfg = parse_config(
+        {
+            "input": {"stars": 300, "snapshots_count": 3},
+            "output": {"directory": os.fspath(tmp_path / "a"), "frames": 2},
+            "render": {"resolution": [32, 24], "samples": [1, 1]},
+        },
+        "t",
+    )
+    job = farm.movie_jobs(cfg, tmp_path / "a" / "frames", 2, threads=1)[0]
+    moved = replace(job, final=os.fspath(tmp_path / "b" / "frame_00001.png"))
+    first = job.prepare()
+    assert first.directory.parent == tmp_path / "a" / "frames"
+    second = moved.prepare()
+    assert second is first
+    assert second.directory.parent == tmp_path / "b"
+    (tmp_path / "b").mkdir()
+    assert moved.run() == [moved.final]
+    assert Path(moved.final).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_movie_command_on_a_cluster_makes_the_video(tmp_path, monkeypatch):
     cfg = tmp_path / "m.toml"
     cfg.write_text(

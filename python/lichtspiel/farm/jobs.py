@@ -248,7 +248,10 @@ class MovieJob:
         # A private folder beside the frames: the movie's own temporaries
         # (frame RIB, PNG being written) never meet another worker's.
         scratch = Path(self.final).parent / f".farm-{socket.gethostname()}-{os.getpid()}"
-        cache = (self.stamp, os.fspath(scratch))
+        # The built movie depends on the configuration (and the folder its
+        # relative paths start from), not on where this job writes: jobs
+        # into other folders reuse it.
+        cache = (self.stamp, self.cwd)
         movie = _MOVIES.get(cache)
         if movie is None:
             out = dict(self.config.output, directory=os.fspath(scratch))
@@ -263,8 +266,9 @@ class MovieJob:
             _MOVIES.clear()
             with _in_folder(self.cwd):
                 movie = build_movie(cfg, lambda s: None)
-            movie.threads = self.threads
             _MOVIES[cache] = movie
+        movie.directory = scratch
+        movie.threads = self.threads
         return movie
 
 
