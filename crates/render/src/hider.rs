@@ -217,7 +217,7 @@ pub struct HiderSettings<'a> {
     /// Filter width in pixels along y.
     pub filter_ywidth: f32,
     /// Filter weight at an offset (in pixels) from the pixel centre.
-    pub filter: &'a (dyn Fn(f32, f32) -> f32 + Sync),
+    pub filter: &'a crate::filter_table::FilterTable,
     /// Bucket size in pixels.
     pub bucket: (usize, usize),
     /// Most micropolygons in one grid.
@@ -302,8 +302,6 @@ impl Ord for Work {
 /// A visible point: one micropolygon seen by one sample.
 #[derive(Clone, Copy, Debug)]
 struct Hit {
-    /// Pixel of the bucket's sample region.
-    pixel: u32,
     /// Which primitive the point belongs to (its index in the bucket's
     /// primitive list; compared only for equality).
     prim: u32,
@@ -314,6 +312,18 @@ struct Hit {
     z: f32,
     c: [f32; 3],
     o: [f32; 3],
+}
+
+/// An integer that orders like the depth `z` (IEEE-754 bits, with the sign
+/// handled), for sorting.
+#[inline]
+fn depth_key(z: f32) -> u32 {
+    let b = z.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 0x8000_0000
+    }
 }
 
 /// Deterministic jitter in [0, 1) from integer coordinates.
@@ -341,12 +351,16 @@ struct Samples {
     ys: usize,
     /// Positions of every sample of the region, by sample index.
     pos: Vec<(f32, f32)>,
+    /// The same positions as two planes (x, then y), for the
+    /// micropolygon fast path's branch-free loop over a pixel's samples.
+    pos_x: Vec<f32>,
+    pos_y: Vec<f32>,
 }
 
 impl Samples {
     fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
         let ns = xs * ys;
-        let mut s = Samples { x0, y0, w, h, ns, xs, ys, pos: Vec::new() };
+        let mut s = Samples { x0, y0, w, h, ns, xs, ys, pos: Vec::new(), pos_x: Vec::new(), pos_y: Vec::new() };
         let mut pos = Vec::with_capacity(w * h * ns);
         for py in y0..y0 + h as i64 {
             for px in x0..x0 + w as i64 {
@@ -355,6 +369,8 @@ impl Samples {
                 }
             }
         }
+        s.pos_x = pos.iter().map(|p| p.0).collect();
+        s.pos_y = pos.iter().map(|p| p.1).collect();
         s.pos = pos;
         s
     }
@@ -398,11 +414,24 @@ impl Samples {
 struct BucketState<'a> {
     samples: Samples,
     region: Rect,
-    hits: Vec<Hit>,
+    /// Held visible points, per pixel of the sample region: those of a
+    /// pixel's list before `sorted[pixel]` are in depth order.
+    lists: Vec<Vec<Hit>>,
+    /// Per pixel: the list length at which to flush it next.
+    next_flush: Vec<u32>,
+    /// No point still to come lies in front of this depth (the nearest
+    /// depth of the piece being processed, less the bounds' margin).
+    front: f32,
+    /// Scratch for sorting a pixel's points.
+    keys: Vec<u64>,
+    order: Vec<Hit>,
     /// Nearest opaque depth per sample.
     opaque_z: Vec<f32>,
     /// Farthest of the samples' opaque depths, per pixel.
     pixel_max_z: Vec<f32>,
+    /// The nearest opaque depth over each pixel's samples: a point in
+    /// front of it is hidden at none of them.
+    pixel_min_z: Vec<f32>,
     settings: &'a HiderSettings<'a>,
     camera: &'a Camera,
     stats: &'a Stats,
@@ -412,8 +441,6 @@ struct BucketState<'a> {
     acc: Vec<Acc>,
     /// Visible points made in this bucket.
     points: u64,
-    /// Held points at which to flush next.
-    next_flush: usize,
 }
 
 /// A sample's composite of the visible points already known to be final.
@@ -437,8 +464,8 @@ impl Default for Acc {
     }
 }
 
-/// Visible points held before they are composited and dropped.
-const FLUSH_AT: usize = 1 << 16;
+/// Visible points a pixel holds before they are composited and dropped.
+const PIXEL_FLUSH_AT: usize = 64;
 
 const MAX_SPLIT_DEPTH: u32 = 28;
 
@@ -497,11 +524,9 @@ impl<'a> BucketState<'a> {
             self.enqueue(&mut queue, &mut seq, i as u32, p, p.shape.clone(), p.piece, 0);
         }
         while let Some(Reverse(w)) = queue.pop() {
-            if self.hits.len() >= self.next_flush {
-                // Every point still to come lies at or behind this piece's
-                // nearest depth (less the bounds' rounding margin).
-                self.flush(w.zmin - 1e-4 * w.zmin.abs() - 1e-6);
-            }
+            // Every point still to come lies at or behind this piece's
+            // nearest depth (less the bounds' rounding margin).
+            self.front = w.zmin - 1e-4 * w.zmin.abs() - 1e-6;
             let prim = prims[w.prim as usize];
             if let Some(r) = &w.rect {
                 if w.zmin > self.max_opaque_z(r) {
@@ -552,95 +577,105 @@ impl<'a> BucketState<'a> {
         }
     }
 
-    /// Composites, front to back, every held point no farther than
-    /// `front` (none can come in front of those any more), and drops them.
+    /// Composites, front to back, every point held for pixel `p` no farther
+    /// than `front` (none can come in front of those any more), and drops
+    /// them. Called when the pixel's list grows (so that a pixel covered by
+    /// many layers composites them early) and at the end of the bucket.
     /// Samples that become opaque enough hide everything behind them, which
     /// the queue then culls — `othreshold` turns hundreds of faint layers
     /// into occlusion.
-    fn flush(&mut self, front: f32) {
-        if self.hits.is_empty() {
+    fn flush_pixel(&mut self, p: usize, front: f32) {
+        let mut list = std::mem::take(&mut self.lists[p]);
+        if list.is_empty() {
+            self.lists[p] = list;
             return;
         }
-        let npix = self.pixel_max_z.len();
         let ns = self.samples.ns;
-        // Counting sort by pixel, then by depth within each pixel; the sort
-        // is stable, so equal depths keep their (deterministic) order.
-        let mut start = vec![0u32; npix + 1];
-        for h in &self.hits {
-            start[h.pixel as usize + 1] += 1;
-        }
-        for i in 0..npix {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut sorted = vec![self.hits[0]; self.hits.len()];
-        for h in &self.hits {
-            let k = &mut fill[h.pixel as usize];
-            sorted[*k as usize] = *h;
-            *k += 1;
+        if list.len() > 1 {
+            // By depth, then arrival (deterministic for equal depths): a
+            // sort of 8-byte keys, then one pass to put the points in order.
+            self.keys.clear();
+            self.keys.extend(list.iter().enumerate().map(|(i, h)| (u64::from(depth_key(h.z)) << 32) | i as u64));
+            self.keys.sort_unstable();
+            self.order.clear();
+            self.order.extend(self.keys.iter().map(|k| list[(k & 0xffff_ffff) as usize]));
+            std::mem::swap(&mut list, &mut self.order);
         }
         let t = self.settings.othreshold.to_array();
-        let mut keep = Vec::new();
-        for p in 0..npix {
-            let (a, b) = (start[p] as usize, start[p + 1] as usize);
-            if a == b {
-                continue;
+        let mut became_opaque = false;
+        let mut behind = list.len();
+        for (i, h) in list.iter().enumerate() {
+            if h.z > front {
+                behind = i;
+                break;
             }
-            let list = &mut sorted[a..b];
-            if list.len() > 1 {
-                list.sort_by(|x, y| x.z.total_cmp(&y.z));
-            }
-            let mut became_opaque = false;
-            for (i, h) in list.iter().enumerate() {
-                if h.z > front {
-                    keep.extend_from_slice(&list[i..]);
-                    break;
+            let base = p * ns + h.group as usize * 64;
+            let mut m = h.mask;
+            while m != 0 {
+                let bit = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let s = base + bit;
+                let acc = &mut self.acc[s];
+                if acc.done {
+                    continue;
                 }
-                let base = p * ns + h.group as usize * 64;
-                let mut m = h.mask;
-                while m != 0 {
-                    let bit = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let s = base + bit;
-                    let acc = &mut self.acc[s];
-                    if acc.done {
-                        continue;
+                // A point of the same primitive at (nearly) the same
+                // depth is the overlap of neighbouring micropolygons:
+                // count it once.
+                if h.prim == acc.last_prim && h.z - acc.last_z <= 1e-5 * h.z.abs().max(1.0) {
+                    continue;
+                }
+                if acc.z == f32::INFINITY {
+                    acc.z = h.z;
+                }
+                for k in 0..3 {
+                    acc.c[k] += acc.trans[k] * h.c[k];
+                    if !h.matte {
+                        acc.a[k] += acc.trans[k] * h.o[k];
                     }
-                    // A point of the same primitive at (nearly) the same
-                    // depth is the overlap of neighbouring micropolygons:
-                    // count it once.
-                    if h.prim == acc.last_prim && h.z - acc.last_z <= 1e-5 * h.z.abs().max(1.0) {
-                        continue;
-                    }
-                    if acc.z == f32::INFINITY {
-                        acc.z = h.z;
-                    }
-                    for k in 0..3 {
-                        acc.c[k] += acc.trans[k] * h.c[k];
-                        if !h.matte {
-                            acc.a[k] += acc.trans[k] * h.o[k];
-                        }
-                        acc.trans[k] *= 1.0 - h.o[k];
-                    }
-                    acc.last_z = h.z;
-                    acc.last_prim = h.prim;
-                    if (0..3).all(|k| 1.0 - acc.trans[k] >= t[k]) {
-                        acc.done = true;
-                        if h.z < self.opaque_z[s] {
-                            self.opaque_z[s] = h.z;
-                            became_opaque = true;
-                        }
+                    acc.trans[k] *= 1.0 - h.o[k];
+                }
+                acc.last_z = h.z;
+                acc.last_prim = h.prim;
+                if (0..3).all(|k| 1.0 - acc.trans[k] >= t[k]) {
+                    acc.done = true;
+                    if h.z < self.opaque_z[s] {
+                        self.opaque_z[s] = h.z;
+                        became_opaque = true;
                     }
                 }
-            }
-            if became_opaque {
-                self.update_pixel_max(p);
             }
         }
-        // Points behind the front stay; flush again only when the held
-        // points have doubled, so each point is sorted O(1) times.
-        self.next_flush = FLUSH_AT.max(2 * keep.len());
-        self.hits = keep;
+        if became_opaque {
+            self.update_pixel_max(p);
+        }
+        // Points behind the front stay (in depth order), less the samples
+        // that are done (they take nothing more): in a pixel that thousands
+        // of transparent layers cover, the held points die with its samples.
+        let mut kept = 0;
+        for i in behind..list.len() {
+            let h = list[i];
+            let base = p * ns + h.group as usize * 64;
+            let mut mask = h.mask;
+            let mut m = mask;
+            while m != 0 {
+                let bit = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if self.acc[base + bit].done {
+                    mask &= !(1u64 << bit);
+                }
+            }
+            if mask != 0 {
+                list[kept] = Hit { mask, ..h };
+                kept += 1;
+            }
+        }
+        list.truncate(kept);
+        // Flush this pixel again after PIXEL_FLUSH_AT new points, or when its
+        // held points have doubled, whichever is later: each point is
+        // sorted O(1) times.
+        self.next_flush[p] = (kept + PIXEL_FLUSH_AT).max(2 * kept) as u32;
+        self.lists[p] = list;
     }
 
     /// Bounds a piece and queues it, unless it is outside the bucket or
@@ -740,6 +775,22 @@ impl<'a> BucketState<'a> {
                 return;
             }
         }
+        // Before shading: which micropolygons could still be seen. Those
+        // behind the opaque depth of every pixel they reach are dropped,
+        // and a grid with none left is not shaded at all (where thousands
+        // of glow spheres overlap, most of them are behind samples that
+        // their front layers made opaque). Displacement moves the points
+        // after this, so displaced grids are all kept.
+        let visible = if is_points || prim.surface.displacement.is_some() {
+            None
+        } else {
+            let v = self.visible_micropolygons(&grid);
+            if !v.iter().any(|&x| x) {
+                self.stats.occlusion_culled.fetch_add(1, Ordering::Relaxed);
+                return;
+            }
+            Some(v)
+        };
         self.stats.grids.fetch_add(1, Ordering::Relaxed);
         let job = ShadeJob {
             shaders: &prim.surface,
@@ -754,8 +805,37 @@ impl<'a> BucketState<'a> {
         if is_points {
             self.sample_points(prim, &grid, &shaded);
         } else {
-            self.sample_grid(prim, &grid, &shaded);
+            self.sample_grid(prim, &grid, &shaded, visible.as_deref());
         }
+    }
+
+    /// Per micropolygon of a (camera-space) grid: whether some pixel it
+    /// reaches is not opaque in front of its nearest corner.
+    fn visible_micropolygons(&self, grid: &Grid) -> Vec<bool> {
+        let (nu, nv) = (grid.nu, grid.nv);
+        let near = self.camera.near.max(1e-6);
+        let raster: Vec<Vec3> = (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect();
+        let mut out = Vec::with_capacity((nu - 1) * (nv - 1));
+        for j in 0..nv - 1 {
+            for i in 0..nu - 1 {
+                let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
+                if ids.iter().any(|&k| grid.p.z[k] < near) {
+                    // Crosses the eye plane: sample_grid decides.
+                    out.push(true);
+                    continue;
+                }
+                let q = ids.map(|k| raster[k]);
+                let zmin = q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+                let r = Rect {
+                    x0: q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min) - 0.01,
+                    x1: q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max) + 0.01,
+                    y0: q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min) - 0.01,
+                    y1: q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max) + 0.01,
+                };
+                out.push(zmin <= self.max_opaque_z(&r));
+            }
+        }
+        out
     }
 
     /// Stores what one micropolygon (or point) leaves in one pixel: the
@@ -768,16 +848,18 @@ impl<'a> BucketState<'a> {
             return;
         }
         let base = pixel * self.samples.ns + group * 64;
-        let mut m = mask;
-        while m != 0 {
-            let b = m.trailing_zeros() as usize;
-            m &= m - 1;
-            if z >= self.opaque_z[base + b] {
-                mask &= !(1u64 << b);
+        if z >= self.pixel_min_z[pixel] {
+            let mut m = mask;
+            while m != 0 {
+                let b = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if z >= self.opaque_z[base + b] {
+                    mask &= !(1u64 << b);
+                }
             }
-        }
-        if mask == 0 {
-            return;
+            if mask == 0 {
+                return;
+            }
         }
         let t = self.settings.othreshold;
         if o.x >= t.x && o.y >= t.y && o.z >= t.z {
@@ -791,8 +873,7 @@ impl<'a> BucketState<'a> {
         }
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
-        self.hits.push(Hit {
-            pixel: pixel as u32,
+        self.lists[pixel].push(Hit {
             prim: self.prim_id,
             mask,
             group: group as u8,
@@ -801,15 +882,19 @@ impl<'a> BucketState<'a> {
             c: c.to_array(),
             o: o.to_array(),
         });
+        if self.lists[pixel].len() >= self.next_flush[pixel] as usize {
+            self.flush_pixel(pixel, self.front);
+        }
     }
 
     fn update_pixel_max(&mut self, pixel: usize) {
         let ns = self.samples.ns;
-        self.pixel_max_z[pixel] =
-            self.opaque_z[pixel * ns..(pixel + 1) * ns].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let zs = &self.opaque_z[pixel * ns..(pixel + 1) * ns];
+        self.pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        self.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
     }
 
-    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded) {
+    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
         let raster: Vec<Vec3> = (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect();
         let behind: Vec<bool> = (0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)).collect();
@@ -823,6 +908,9 @@ impl<'a> BucketState<'a> {
         let mut mpolys = 0u64;
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
+                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) {
+                    continue;
+                }
                 let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
                 if ids.iter().any(|&k| behind[k]) {
                     continue;
@@ -851,10 +939,6 @@ impl<'a> BucketState<'a> {
                 let opa = ids.map(|k| sh.oi.get(k));
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
-                // A convex micropolygon that holds a whole pixel covers all
-                // of its samples: one test of the pixel's corners instead of
-                // one per sample (large, low-frequency micropolygons such as
-                // the glow spheres' cover many whole pixels).
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
                 let ring = [q[0], q[1], q[3], q[2]];
                 let edge = |a: Vec3, b: Vec3, x: f32, y: f32| (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x);
@@ -863,46 +947,37 @@ impl<'a> BucketState<'a> {
                     edge(a, b, c.x, c.y)
                 });
                 let convex = turn.iter().all(|&t| t > 0.0) || turn.iter().all(|&t| t < 0.0);
-                let sign = if turn[0] > 0.0 { 1.0 } else { -1.0 };
-                let full = if ns <= 64 { u64::MAX >> (64 - ns) } else { 0 };
+                if convex && ns <= 64 && tri_a.ok && tri_b.ok {
+                    let quad = Quad::new(&ring, &turn);
+                    let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
+                    for py in py0..py1 {
+                        for px in px0..px1 {
+                            let Some((mask, cx, cy)) = quad.cover(&self.samples, px, py) else { continue };
+                            // One point for the covered samples, valued at
+                            // their centroid (z, Ci and Oi are linear over
+                            // each triangle: the mean of the samples' own).
+                            let (w, tri) = match tri_a.at(cx, cy) {
+                                Some(w) => (w, tris[0].1),
+                                None => (tri_b.weights(cx, cy), tris[1].1),
+                            };
+                            let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
+                            let (c, o) = if smooth {
+                                (
+                                    col[tri[0]] * w[0] + col[tri[1]] * w[1] + col[tri[2]] * w[2],
+                                    opa[tri[0]] * w[0] + opa[tri[1]] * w[1] + opa[tri[2]] * w[2],
+                                )
+                            } else {
+                                (flat_c, flat_o)
+                            };
+                            let pixel = self.samples.pixel(px, py);
+                            self.add_frag(pixel, 0, mask, z, c, o, matte);
+                        }
+                    }
+                    continue;
+                }
                 for py in py0..py1 {
                     for px in px0..px1 {
                         let pixel = self.samples.pixel(px, py);
-                        if convex && ns <= 64 {
-                            let (fx, fy) = (px as f32, py as f32);
-                            let corners = [(fx, fy), (fx + 1.0, fy), (fx, fy + 1.0), (fx + 1.0, fy + 1.0)];
-                            // Each edge's (signed) value at the pixel's corners.
-                            let ev: [[f32; 4]; 4] = std::array::from_fn(|e| {
-                                std::array::from_fn(|k| sign * edge(ring[e], ring[(e + 1) % 4], corners[k].0, corners[k].1))
-                            });
-                            // Wholly outside one edge (beyond the sampling
-                            // tolerance): no sample of this pixel is covered.
-                            let slack = 0.05 * ((x1 - x0) + (y1 - y0) + 1.0);
-                            if ev.iter().any(|c| c.iter().all(|&v| v < -slack)) {
-                                continue;
-                            }
-                            let inside = ev.iter().all(|c| c.iter().all(|&v| v >= 0.0));
-                            if inside {
-                                let (cx, cy) = (fx + 0.5, fy + 0.5);
-                                let hit = tri_a
-                                    .at(cx, cy)
-                                    .map(|b| (b, [0usize, 1, 3]))
-                                    .or_else(|| tri_b.at(cx, cy).map(|b| (b, [0usize, 3, 2])));
-                                if let Some((w, tri)) = hit {
-                                    let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
-                                    let (c, o) = if smooth {
-                                        (
-                                            col[tri[0]] * w[0] + col[tri[1]] * w[1] + col[tri[2]] * w[2],
-                                            opa[tri[0]] * w[0] + opa[tri[1]] * w[1] + opa[tri[2]] * w[2],
-                                        )
-                                    } else {
-                                        (flat_c, flat_o)
-                                    };
-                                    self.add_frag(pixel, 0, full, z, c, o, matte);
-                                    continue;
-                                }
-                            }
-                        }
                         for group in 0..ns.div_ceil(64) {
                             let (mut mask, mut zs, mut cs, mut os, mut n) = (0u64, 0.0f32, Vec3::ZERO, Vec3::ZERO, 0u32);
                             for b in 0..(ns - group * 64).min(64) {
@@ -1030,16 +1105,119 @@ impl Tri {
     /// [`EDGE_TOLERANCE`] of the triangle (either winding).
     #[inline]
     fn at(&self, x: f32, y: f32) -> Option<[f32; 3]> {
-        let (x, y) = (x - self.origin.0, y - self.origin.1);
-        let w0 = self.w0[0] + self.w0[1] * x + self.w0[2] * y;
-        let w1 = self.w1[0] + self.w1[1] * x + self.w1[2] * y;
-        let w2 = 1.0 - w0 - w1;
+        let [w0, w1, w2] = self.weights(x, y);
         let t = -EDGE_TOLERANCE;
         if self.ok && w0 >= t && w1 >= t && w2 >= t {
             Some([w0, w1, w2])
         } else {
             None
         }
+    }
+
+    /// Barycentric coordinates of (x, y), inside the triangle or not.
+    #[inline]
+    fn weights(&self, x: f32, y: f32) -> [f32; 3] {
+        let (x, y) = (x - self.origin.0, y - self.origin.1);
+        let w0 = self.w0[0] + self.w0[1] * x + self.w0[2] * y;
+        let w1 = self.w1[0] + self.w1[1] * x + self.w1[2] * y;
+        [w0, w1, 1.0 - w0 - w1]
+    }
+}
+
+/// A convex raster quadrilateral set up for sampling: its four edges as
+/// planes `a x + b y + c >= 0` inside, relative to its first corner.
+///
+/// Testing a sample against the four edges is the same test as against
+/// the quad's two triangles (0, 1, 3) and (0, 3, 2) — their union is the
+/// quad — with the same tolerance: each edge's plane is that of the
+/// barycentric coordinate of its triangle's opposite corner, scaled by the
+/// triangle's doubled area, so `EDGE_TOLERANCE` in barycentric units is
+/// `EDGE_TOLERANCE * area` here.
+struct Quad {
+    origin: (f32, f32),
+    /// Per edge: a, b, c (tolerance folded into c).
+    planes: [[f32; 3]; 4],
+    /// Per edge: its minimum and maximum over a unit pixel square, less
+    /// the value at the square's corner (x0, y0).
+    lo: [f32; 4],
+    hi: [f32; 4],
+}
+
+impl Quad {
+    /// `ring`: the corners in order around the quad; `turn[e]`: the doubled
+    /// signed area of the triangle (ring[e], ring[e+1], ring[e+2]).
+    fn new(ring: &[Vec3; 4], turn: &[f32; 4]) -> Self {
+        let sign = if turn[0] > 0.0 { 1.0 } else { -1.0 };
+        let o = (ring[0].x, ring[0].y);
+        let mut planes = [[0.0; 3]; 4];
+        let (mut lo, mut hi) = ([0.0; 4], [0.0; 4]);
+        for e in 0..4 {
+            let (a, b) = (ring[e], ring[(e + 1) % 4]);
+            let (ax, ay) = (a.x - o.0, a.y - o.1);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            // (b - a) x (p - a), sign-corrected so that inside is positive.
+            let pa = -dy * sign;
+            let pb = dx * sign;
+            // Edges 0 and 1 belong to triangle (0, 1, 3), edges 2 and 3 to
+            // (0, 3, 2); turn[0] and turn[2] are their doubled areas.
+            let area = if e < 2 { turn[0] } else { turn[2] }.abs();
+            let pc = (dy * ax - dx * ay) * sign + EDGE_TOLERANCE * area;
+            planes[e] = [pa, pb, pc];
+            lo[e] = pa.min(0.0) + pb.min(0.0);
+            hi[e] = pa.max(0.0) + pb.max(0.0);
+        }
+        Quad { origin: o, planes, lo, hi }
+    }
+
+    /// The samples of pixel (px, py) inside the quad, and their centroid
+    /// (raster coordinates); `None` when there are none.
+    #[inline]
+    fn cover(&self, samples: &Samples, px: i64, py: i64) -> Option<(u64, f32, f32)> {
+        let (rx, ry) = (px as f32 - self.origin.0, py as f32 - self.origin.1);
+        let base: [f32; 4] = std::array::from_fn(|e| self.planes[e][0] * rx + self.planes[e][1] * ry + self.planes[e][2]);
+        if (0..4).any(|e| base[e] + self.hi[e] < 0.0) {
+            return None;
+        }
+        let ns = samples.ns;
+        if (0..4).all(|e| base[e] + self.lo[e] >= 0.0) {
+            // The whole pixel square is inside: every sample is covered.
+            let full = u64::MAX >> (64 - ns);
+            return Some((full, px as f32 + 0.5, py as f32 + 0.5));
+        }
+        // Only the edges that cross the pixel can reject a sample: one for
+        // most pixels along a large micropolygon's border, two at corners.
+        // (Unused slots hold a plane every sample passes.)
+        let mut cross = [[0.0f32, 0.0, 1.0]; 4];
+        let mut nc = 0;
+        for ((b, lo), pl) in base.iter().zip(&self.lo).zip(&self.planes) {
+            if b + lo < 0.0 {
+                cross[nc] = [pl[0], pl[1], *b];
+                nc += 1;
+            }
+        }
+        let i0 = samples.index(px, py, 0);
+        let (xs, ys) = (&samples.pos_x[i0..i0 + ns], &samples.pos_y[i0..i0 + ns]);
+        let (fx, fy) = (px as f32, py as f32);
+        let (mut mask, mut sx, mut sy, mut n) = (0u64, 0.0f32, 0.0f32, 0.0f32);
+        let [p0, p1, p2, p3] = cross;
+        let four = nc > 2;
+        for (k, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+            // Offsets within the pixel: the planes are taken at its corner.
+            let (x, y) = (x - fx, y - fy);
+            let mut inside = (p0[0] * x + p0[1] * y + p0[2] >= 0.0) & (p1[0] * x + p1[1] * y + p1[2] >= 0.0);
+            if four {
+                inside &= (p2[0] * x + p2[1] * y + p2[2] >= 0.0) & (p3[0] * x + p3[1] * y + p3[2] >= 0.0);
+            }
+            let f = f32::from(u8::from(inside));
+            mask |= u64::from(inside) << k;
+            sx += f * x;
+            sy += f * y;
+            n += f;
+        }
+        if mask == 0 {
+            return None;
+        }
+        Some((mask, sx / n + fx, sy / n + fy))
     }
 }
 
@@ -1195,22 +1373,29 @@ fn render_bucket(
         y1: (samples.y0 + samples.h as i64) as f32,
     };
     let n = samples.count();
+    let npix = samples.w * samples.h;
     let mut st = BucketState {
         opaque_z: vec![f32::INFINITY; n],
         pixel_max_z: vec![f32::INFINITY; samples.w * samples.h],
+        pixel_min_z: vec![f32::INFINITY; samples.w * samples.h],
         samples,
         region,
-        hits: Vec::new(),
+        lists: vec![Vec::new(); npix],
+        next_flush: vec![PIXEL_FLUSH_AT as u32; npix],
+        front: f32::NEG_INFINITY,
+        keys: Vec::new(),
+        order: Vec::new(),
         settings,
         camera,
         stats,
         prim_id: 0,
         acc: vec![Acc::default(); n],
         points: 0,
-        next_flush: FLUSH_AT,
     };
     st.process_all(prims);
-    st.flush(f32::INFINITY);
+    for p in 0..st.lists.len() {
+        st.flush_pixel(p, f32::INFINITY);
+    }
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
     let values: Vec<SampleValue> =
@@ -1223,6 +1408,7 @@ fn render_bucket(
     let mut rgba = vec![0.0f32; tw * th * 4];
     let mut zs = vec![f32::INFINITY; tw * th];
     let (hx, hy) = (settings.filter_xwidth * 0.5, settings.filter_ywidth * 0.5);
+    let filter = settings.filter;
     for py in py0..py1 {
         for px in px0..px1 {
             let (cx, cy) = (px as f32 + 0.5, py as f32 + 0.5);
@@ -1233,17 +1419,18 @@ fn render_bucket(
                     if qx < s.x0 || qy < s.y0 || qx >= s.x0 + s.w as i64 || qy >= s.y0 + s.h as i64 {
                         continue;
                     }
+                    let i0 = s.index(qx, qy, 0);
                     for si in 0..ns {
-                        let (x, y) = s.position(qx, qy, si);
+                        let (x, y) = s.pos[i0 + si];
                         let (dx, dy) = (x - cx, y - cy);
                         if dx.abs() > hx || dy.abs() > hy {
                             continue;
                         }
-                        let w = (settings.filter)(dx, dy);
+                        let w = filter.weight(dx, dy);
                         if w == 0.0 {
                             continue;
                         }
-                        let v = &values[s.index(qx, qy, si)];
+                        let v = &values[i0 + si];
                         acc[0] += w * v.c[0];
                         acc[1] += w * v.c[1];
                         acc[2] += w * v.c[2];

@@ -1181,7 +1181,6 @@ impl<'s> Renderer<'s> {
             .or_else(|_| PixelFilter::from_name("gaussian", 2.0, 2.0));
         let Ok(filter) = filter else { return };
         let table = crate::filter_table::FilterTable::new(&filter, o.filter.1.max(1e-3), o.filter.2.max(1e-3));
-        let weight = |dx: f32, dy: f32| table.weight(dx, dy);
         let texture_dirs = {
             let mut d: Vec<PathBuf> = o.texture_path.iter().map(PathBuf::from).collect();
             d.extend(self.base_dir.last().cloned());
@@ -1196,7 +1195,7 @@ impl<'s> Renderer<'s> {
             ysamples: o.pixel_samples.1.round().max(1.0) as usize,
             filter_xwidth: o.filter.1.max(1e-3),
             filter_ywidth: o.filter.2.max(1e-3),
-            filter: &weight,
+            filter: &table,
             bucket: o.bucket_size,
             grid_size: o.grid_size,
             othreshold: o.othreshold,

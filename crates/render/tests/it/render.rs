@@ -109,6 +109,36 @@ fn transparent_layers_composite_per_channel() {
 }
 
 #[test]
+fn layers_behind_an_opaque_enough_stack_are_culled() {
+    // Faint layers (0.98 transmission each) in front of a red disk: the
+    // stack is opaque to `othreshold` (0.996) after 274 layers, so each
+    // sample composites that many and everything behind is culled, as it
+    // arrives or before it is shaded, instead of being kept and sorted:
+    // 1500 layers cost what 300 do. The pixels are the analytic composite.
+    let header = HEADER.replace("Format 200 200 1", "Format 32 32 1");
+    let stack = |n: usize| {
+        let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nOpacity 0.02 0.02 0.02\n");
+        for i in 0..n {
+            rib.push_str(&format!("Disk {z} 3 360\n", z = 2.0 + i as f32 * 0.001));
+        }
+        rib.push_str("Color 1 0 0\nOpacity 1 1 1\nDisk 4 3 360\nWorldEnd\n");
+        let mut c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        c.frames.remove(0)
+    };
+    let k = (0.004f64.ln() / 0.98f64.ln()).ceil() as i32; // layers to reach othreshold
+    let expected = 1.0 - 0.98f64.powi(k);
+    let (few, many) = (stack(300), stack(1500));
+    for ch in [0, 1, 3] {
+        let got = mean(&many, ch);
+        assert!((got - expected).abs() < 1e-4, "channel {ch}: {got}, expected {expected}");
+    }
+    let points = |f: &Frame| f.stats.visible_points.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(points(&many) as f64 <= 1.05 * points(&few) as f64, "{} visible points for 1500 layers, {} for 300", points(&many), points(&few));
+    assert!(many.stats.occlusion_culled.load(std::sync::atomic::Ordering::Relaxed) > 0);
+}
+
+#[test]
 fn crop_windows_tile_the_image_exactly() {
     let scene = "WorldBegin\nLightSource \"distantlight\" 1\nSurface \"plastic\"\nTranslate 0.2 0 5\nSphere 0.7 -0.7 0.7 360\nWorldEnd\n";
     let base = HEADER.replace("PixelFilter \"box\" 1 1", "PixelFilter \"gaussian\" 2 2");
