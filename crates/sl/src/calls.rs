@@ -418,13 +418,25 @@ pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
             for c in 0..oc as usize {
                 let seed = c as u32 * 57;
                 let out = &mut d[c * dw..(c + 1) * dw];
-                for (i, o) in out.iter_mut().enumerate() {
-                    if mask.is_some_and(|m| !m[i]) {
-                        *o = 0.0;
-                        continue;
+                // Four points at a time (the same values as one at a time).
+                let whole = dw / 4 * 4;
+                for i0 in (0..whole).step_by(4) {
+                    let p: [_; 4] = std::array::from_fn(|l| pv.v(i0 + l));
+                    let n = noise::snoise3x4(p.map(|q| q.x), p.map(|q| q.y), p.map(|q| q.z), seed);
+                    for l in 0..4 {
+                        out[i0 + l] = (0.5 + 0.5 * n[l]).clamp(0.0, 1.0);
                     }
+                }
+                for (i, o) in out.iter_mut().enumerate().skip(whole) {
                     let p = pv.v(i);
                     *o = (0.5 + 0.5 * noise::snoise3(p.x, p.y, p.z, seed)).clamp(0.0, 1.0);
+                }
+                if let Some(m) = mask {
+                    for (o, &on) in out.iter_mut().zip(m.iter()) {
+                        if !on {
+                            *o = 0.0;
+                        }
+                    }
                 }
             }
         }

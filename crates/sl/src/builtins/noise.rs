@@ -188,6 +188,41 @@ pub fn snoise3(x: f32, y: f32, z: f32, seed: u32) -> f32 {
     lerp(w, x0, x1) * 0.936
 }
 
+/// [`snoise3`] at four points at once: the same operations in the same
+/// order (so the same bits), laid out so that the four points' lattice
+/// lookups overlap and their arithmetic runs in SIMD lanes; one point's
+/// noise alone is a chain of dependent table loads.
+pub fn snoise3x4(x: [f32; 4], y: [f32; 4], z: [f32; 4], seed: u32) -> [f32; 4] {
+    let s = seed & 255;
+    let (mut fx, mut fy, mut fz) = ([0f32; 4], [0f32; 4], [0f32; 4]);
+    // Corner gradients, corner index a + 2 b + 4 c for offsets (a, b, c).
+    let mut g = [[0f32; 4]; 8];
+    for l in 0..4 {
+        let (ix, iy, iz) = (ifloor(x[l]), ifloor(y[l]), ifloor(z[l]));
+        fx[l] = x[l] - ix as f32;
+        fy[l] = y[l] - iy as f32;
+        fz[l] = z[l] - iz as f32;
+        for c in 0..2 {
+            let hz = hash(s, iz + c as i32);
+            let zc = fz[l] - c as f32;
+            for b in 0..2 {
+                let hy = hash(hz, iy + b as i32);
+                for a in 0..2 {
+                    g[a + 2 * b + 4 * c][l] = grad3(hash(hy, ix + a as i32), fx[l] - a as f32, fy[l] - b as f32, zc);
+                }
+            }
+        }
+    }
+    let mut out = [0f32; 4];
+    for l in 0..4 {
+        let (u, v, w) = (fade(fx[l]), fade(fy[l]), fade(fz[l]));
+        let x0 = lerp(v, lerp(u, g[0][l], g[1][l]), lerp(u, g[2][l], g[3][l]));
+        let x1 = lerp(v, lerp(u, g[4][l], g[5][l]), lerp(u, g[6][l], g[7][l]));
+        out[l] = lerp(w, x0, x1) * 0.936;
+    }
+    out
+}
+
 /// RenderMan `noise`: about [0, 1], mean 0.5.
 #[inline]
 pub fn noise(p: [f32; 4], dims: usize, period: [i32; 4], seed: u32) -> f32 {
@@ -227,6 +262,22 @@ mod tests {
             let p = [k as f32 * 0.173 - 20.0, k as f32 * 0.091 + 3.3, k as f32 * -0.057 + 1.1, 0.0];
             for seed in [0, 57, 114] {
                 assert_eq!(snoise3(p[0], p[1], p[2], seed), snoise(p, 3, [0; 4], seed));
+            }
+        }
+    }
+
+    #[test]
+    fn four_wide_noise_is_the_scalar_noise() {
+        for k in 0..500 {
+            let p: [[f32; 3]; 4] = std::array::from_fn(|l| {
+                let t = (4 * k + l) as f32;
+                [t * 0.173 - 20.0, t * 0.091 + 3.3, t * -0.057 + 1.1]
+            });
+            for seed in [0, 57, 114] {
+                let got = snoise3x4(p.map(|q| q[0]), p.map(|q| q[1]), p.map(|q| q[2]), seed);
+                for l in 0..4 {
+                    assert_eq!(got[l].to_bits(), snoise3(p[l][0], p[l][1], p[l][2], seed).to_bits());
+                }
             }
         }
     }
