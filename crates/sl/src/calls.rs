@@ -671,6 +671,25 @@ fn transform(ctx: &mut Ctx<'_>, kind: XfKind, form: XfForm, a: &[usize], d: &mut
         XfForm::Matrix => (None, a[1], true),
         XfForm::FromMatrix => (None, a[2], true),
     };
+    if let Some(m) = m {
+        // One matrix for the grid: set up once (a normal's inverse
+        // transpose too), then a tight loop.
+        let mm = if kind == XfKind::Normal { m.inverse().transpose() } else { m };
+        // An affine matrix's w is exactly 1: no division (same bits).
+        let affine = mm.row(3) == glam::Vec4::new(0.0, 0.0, 0.0, 1.0);
+        let pv = View::of(ctx, v);
+        let mut o = Out3::of(d, dw);
+        for i in 0..dw {
+            let p = pv.v(i);
+            let r = match kind {
+                XfKind::Point if affine => mm.transform_point3(p),
+                XfKind::Point => mm.project_point3(p),
+                _ => mm.transform_vector3(p),
+            };
+            o.set(i, r);
+        }
+        return;
+    }
     for i in 0..dw {
         let mm = match (m, form) {
             (Some(m), _) => m,
