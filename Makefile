@@ -18,6 +18,7 @@ test-python: install
 lint:
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(PY) -m ruff check python tests bench
+	$(PY) -m ruff format --check python tests bench
 	$(PY) -m mypy
 
 bench: install
