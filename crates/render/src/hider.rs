@@ -349,10 +349,8 @@ struct Samples {
     ns: usize,
     xs: usize,
     ys: usize,
-    /// Positions of every sample of the region, by sample index.
-    pos: Vec<(f32, f32)>,
-    /// The same positions as two planes (x, then y), for the
-    /// micropolygon fast path's branch-free loop over a pixel's samples.
+    /// Raster x and y of every sample of the region, by sample index (two
+    /// planes, for the micropolygon fast path's loop over a pixel's samples).
     pos_x: Vec<f32>,
     pos_y: Vec<f32>,
 }
@@ -360,25 +358,31 @@ struct Samples {
 impl Samples {
     fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
         let ns = xs * ys;
-        let mut s = Samples { x0, y0, w, h, ns, xs, ys, pos: Vec::new(), pos_x: Vec::new(), pos_y: Vec::new() };
-        let mut pos = Vec::with_capacity(w * h * ns);
+        let mut s = Samples { x0, y0, w, h, ns, xs, ys, pos_x: Vec::new(), pos_y: Vec::new() };
+        let (mut pos_x, mut pos_y) = (Vec::with_capacity(w * h * ns), Vec::with_capacity(w * h * ns));
         for py in y0..y0 + h as i64 {
             for px in x0..x0 + w as i64 {
                 for k in 0..ns {
-                    pos.push(s.jittered(px, py, k));
+                    let (x, y) = s.jittered(px, py, k);
+                    pos_x.push(x);
+                    pos_y.push(y);
                 }
             }
         }
-        s.pos_x = pos.iter().map(|p| p.0).collect();
-        s.pos_y = pos.iter().map(|p| p.1).collect();
-        s.pos = pos;
+        (s.pos_x, s.pos_y) = (pos_x, pos_y);
         s
     }
 
     /// Raster position of sample `s` of pixel (px, py) (inside the region).
     #[inline]
     fn position(&self, px: i64, py: i64, s: usize) -> (f32, f32) {
-        self.pos[self.index(px, py, s)]
+        self.at(self.index(px, py, s))
+    }
+
+    /// Raster position of the sample with index `i`.
+    #[inline]
+    fn at(&self, i: usize) -> (f32, f32) {
+        (self.pos_x[i], self.pos_y[i])
     }
 
     /// The stratified, jittered position of sample `s` of pixel (px, py):
@@ -414,8 +418,8 @@ impl Samples {
 struct BucketState<'a> {
     samples: Samples,
     region: Rect,
-    /// Held visible points, per pixel of the sample region: those of a
-    /// pixel's list before `sorted[pixel]` are in depth order.
+    /// Held visible points, per pixel of the sample region (after a flush,
+    /// the points kept behind the front, in depth order).
     lists: Vec<Vec<Hit>>,
     /// Per pixel: the list length at which to flush it next.
     next_flush: Vec<u32>,
@@ -781,15 +785,16 @@ impl<'a> BucketState<'a> {
         // of glow spheres overlap, most of them are behind samples that
         // their front layers made opaque). Displacement moves the points
         // after this, so displaced grids are all kept.
-        let visible = if is_points || prim.surface.displacement.is_some() {
+        let before = if is_points || prim.surface.displacement.is_some() {
             None
         } else {
-            let v = self.visible_micropolygons(&grid);
+            let raster = self.raster(&grid);
+            let v = self.visible_micropolygons(&grid, &raster);
             if !v.iter().any(|&x| x) {
                 self.stats.occlusion_culled.fetch_add(1, Ordering::Relaxed);
                 return;
             }
-            Some(v)
+            Some((raster, v))
         };
         self.stats.grids.fetch_add(1, Ordering::Relaxed);
         let job = ShadeJob {
@@ -805,16 +810,26 @@ impl<'a> BucketState<'a> {
         if is_points {
             self.sample_points(prim, &grid, &shaded);
         } else {
-            self.sample_grid(prim, &grid, &shaded, visible.as_deref());
+            // Only displacement moves P: without it the raster positions
+            // found before shading still hold.
+            let (raster, visible) = match before {
+                Some((r, v)) => (r, Some(v)),
+                None => (self.raster(&grid), None),
+            };
+            self.sample_grid(prim, &grid, &shaded, &raster, visible.as_deref());
         }
+    }
+
+    /// Raster positions of a (camera-space) grid's points.
+    fn raster(&self, grid: &Grid) -> Vec<Vec3> {
+        (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect()
     }
 
     /// Per micropolygon of a (camera-space) grid: whether some pixel it
     /// reaches is not opaque in front of its nearest corner.
-    fn visible_micropolygons(&self, grid: &Grid) -> Vec<bool> {
+    fn visible_micropolygons(&self, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
         let (nu, nv) = (grid.nu, grid.nv);
         let near = self.camera.near.max(1e-6);
-        let raster: Vec<Vec3> = (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect();
         let mut out = Vec::with_capacity((nu - 1) * (nv - 1));
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
@@ -894,9 +909,8 @@ impl<'a> BucketState<'a> {
         self.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
     }
 
-    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, visible: Option<&[bool]>) {
+    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
-        let raster: Vec<Vec3> = (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect();
         let behind: Vec<bool> = (0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)).collect();
         let two_sided = prim.attrs.sides != 1;
         let matte = prim.attrs.matte;
@@ -1421,7 +1435,7 @@ fn render_bucket(
                     }
                     let i0 = s.index(qx, qy, 0);
                     for si in 0..ns {
-                        let (x, y) = s.pos[i0 + si];
+                        let (x, y) = s.at(i0 + si);
                         let (dx, dy) = (x - cx, y - cy);
                         if dx.abs() > hx || dy.abs() > hy {
                             continue;
