@@ -300,7 +300,11 @@ impl Frame {
         if self.w[r] == self.n {
             return self.f[r].clone();
         }
-        self.f[r].iter().flat_map(|&x| std::iter::repeat_n(x, self.n)).collect()
+        let mut v = Vec::with_capacity(self.f[r].len() * self.n);
+        for &x in &self.f[r] {
+            v.resize(v.len() + self.n, x);
+        }
+        v
     }
 }
 
@@ -928,9 +932,11 @@ impl<'a> Ctx<'a> {
     fn exec_illuminate(&mut self, from: Option<Reg>, axis: Option<Reg>, angle: Option<Reg>, body: &[Node]) {
         let n = self.n;
         let Some(lreg) = self.shader.global("L") else { return };
-        let ps = match self.shader.global("Ps") {
-            Some(r) => self.frame.read(r),
-            None => self.g.var("P").map(|v| v.to_vec()).unwrap_or_else(|| vec![0.0; 3 * n]),
+        // solar() (no position) needs no surface points.
+        let ps = match (from, self.shader.global("Ps")) {
+            (None, _) => Vec::new(),
+            (Some(_), Some(r)) => self.frame.read(r),
+            (Some(_), None) => self.g.var("P").map(|v| v.to_vec()).unwrap_or_else(|| vec![0.0; 3 * n]),
         };
         let axis_v = axis.map(|a| self.frame.read(a));
         let cos_angle = angle.map(|a| self.frame.read(a)).map(|v| v.iter().map(|x| x.cos()).collect::<Vec<f32>>());
