@@ -856,9 +856,14 @@ impl<'a> Ctx<'a> {
 
     /// The light results for the current value of the global P.
     pub(crate) fn lights_at_p(&mut self) -> Arc<Vec<LightResult>> {
-        if let (Some((key, res)), Some(r)) = (&self.light_cache, self.shader.global("P")) {
-            let r = r as usize;
-            if self.frame.w[r] == self.n && key.as_slice() == self.frame.f[r].as_slice() {
+        if let Some((key, res)) = &self.light_cache {
+            // P is a register when the shader names it (and may change it),
+            // else the grid's own points, which stay as they are.
+            let same = match self.shader.global("P") {
+                Some(r) => self.frame.w[r as usize] == self.n && key.as_slice() == self.frame.f[r as usize].as_slice(),
+                None => self.g.var("P").is_some_and(|v| key.as_slice() == v),
+            };
+            if same {
                 return res.clone();
             }
         }
