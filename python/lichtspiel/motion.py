@@ -180,7 +180,10 @@ class Motion:
 
     @classmethod
     def from_snapshots(
-        cls, snaps: Sequence[Snapshot], use_velocities: bool | None = None
+        cls,
+        snaps: Sequence[Snapshot],
+        use_velocities: bool | None = None,
+        attributes: Sequence[Mapping[str, npt.NDArray[Any]]] | None = None,
     ) -> Motion:
         """A `Motion` over snapshots (sorted by time), in the first one's units.
 
@@ -188,7 +191,9 @@ class Motion:
         with astropy, so Hermite tangents match the positions. They are not
         used (Catmull-Rom instead) for cosmological snapshots, where Gadget
         stores ``sqrt(a) dx/dt`` but the time is the scale factor ``a``;
-        ``use_velocities`` overrides that choice.
+        ``use_velocities`` overrides that choice. The per-particle arrays
+        carried along are each snapshot's family and masses, or
+        ``attributes`` (one dict per snapshot) when given.
         """
         if not snaps:
             raise ValueError("no snapshots")
@@ -205,10 +210,14 @@ class Motion:
             if use_velocities
             else None
         )
-        attrs = [
-            {"family": s.family, **({"masses": s.masses.value} if s.masses is not None else {})}
-            for s in snaps
-        ]
+        attrs = (
+            list(attributes)
+            if attributes is not None
+            else [
+                {"family": s.family, **({"masses": s.masses.value} if s.masses is not None else {})}
+                for s in snaps
+            ]
+        )
         box = None
         if first.periodic and first.box_size is not None:
             box = first.box_size.to_value(length)

@@ -79,10 +79,9 @@ def motion_from_snapshots(snaps: Sequence[Snapshot], columns: Sequence[str] = ()
     for s in snaps:
         if len(s) == 0:
             raise SceneError(f"{s.source}: the snapshot is empty (no particles)")
-    base = Motion.from_snapshots(snaps)
     wanted = [c for c in dict.fromkeys(columns) if c not in ("family", "masses", "mass")]
     if not wanted:
-        return base
+        return Motion.from_snapshots(snaps)
     attrs: list[dict[str, npt.NDArray[Any]]] = []
     for s in snaps:
         a: dict[str, npt.NDArray[Any]] = {"family": s.family}
@@ -94,22 +93,7 @@ def motion_from_snapshots(snaps: Sequence[Snapshot], columns: Sequence[str] = ()
                 raise SceneError(f"{s.source}: no column {c!r} (have: {have})")
             a[c] = np.asarray(getattr(s.columns[c], "value", s.columns[c]))
         attrs.append(a)
-    length = snaps[0].units.length
-    tunit = snaps[0].time.unit
-    vel = None
-    if all(s.velocities is not None for s in snaps) and not any(s.cosmological for s in snaps):
-        vel = [s.velocities.to_value(length / tunit) for s in snaps if s.velocities is not None]
-    box = None
-    if snaps[0].periodic and snaps[0].box_size is not None:
-        box = snaps[0].box_size.to_value(length)
-    return Motion(
-        [float(s.time.to_value(tunit)) for s in snaps],
-        [s.positions.to_value(length) for s in snaps],
-        [s.ids for s in snaps],
-        velocities=vel,
-        box_size=box,
-        attributes=attrs,
-    )
+    return Motion.from_snapshots(snaps, attributes=attrs)
 
 
 @dataclass(frozen=True)
