@@ -409,17 +409,20 @@ fn px(frame: &Frame, x: usize, y: usize) -> [f32; 4] {
     [fb.rgba[i], fb.rgba[i + 1], fb.rgba[i + 2], fb.rgba[i + 3]]
 }
 
+/// Writes an 8-bit PNG of `w` x `h` pixels (`data` row by row, top first).
+fn write_png(path: &std::path::Path, w: u32, h: u32, color: png::ColorType, data: &[u8]) {
+    let f = std::fs::File::create(path).expect("create");
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    enc.set_color(color);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header().expect("header").write_image_data(data).expect("data");
+}
+
 #[test]
 fn painted_plastic_shows_its_texture() {
     let dir = temp_dir("tex");
     // 2x2 PNG: red, green / blue, white (top row first).
-    let f = std::fs::File::create(dir.join("map.png")).expect("create");
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), 2, 2);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut w = enc.write_header().expect("header");
-    w.write_image_data(&[255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]).expect("data");
-    drop(w);
+    write_png(&dir.join("map.png"), 2, 2, png::ColorType::Rgb, &[255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]);
     let rib = format!(
         "{HEADER}Option \"searchpath\" \"texture\" [\"{}\"]\nWorldBegin\nLightSource \"ambientlight\" 1\n\
          Surface \"paintedplastic\" \"Ka\" 1 \"Kd\" 0 \"Ks\" 0 \"texturename\" \"map.png\"\n\
@@ -440,13 +443,7 @@ fn painted_plastic_shows_its_texture() {
 #[test]
 fn textureinfo_reports_resolution_and_channels() {
     let dir = temp_dir("texinfo");
-    let f = std::fs::File::create(dir.join("map.png")).expect("create");
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), 3, 2);
-    enc.set_color(png::ColorType::Rgba);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut w = enc.write_header().expect("header");
-    w.write_image_data(&[128; 24]).expect("data");
-    drop(w);
+    write_png(&dir.join("map.png"), 3, 2, png::ColorType::Rgba, &[128; 24]);
     std::fs::write(
         dir.join("info.sl"),
         "surface info() { float res[2]; float ch = 0; float ok = textureinfo(\"map.png\", \"resolution\", res);\n\
