@@ -353,23 +353,50 @@ struct Samples {
     /// planes, for the micropolygon fast path's loop over a pixel's samples).
     pos_x: Vec<f32>,
     pos_y: Vec<f32>,
+    /// When a pixel has at most [`LANES`] samples: their offsets within the
+    /// pixel, [`LANES`] slots per pixel (the unused ones zero), for the
+    /// fixed-width coverage test that the compiler vectorizes.
+    lane_x: Vec<f32>,
+    lane_y: Vec<f32>,
 }
+
+/// Slots per pixel of the fixed-width coverage test.
+const LANES: usize = 16;
 
 impl Samples {
     fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
         let ns = xs * ys;
-        let mut s = Samples { x0, y0, w, h, ns, xs, ys, pos_x: Vec::new(), pos_y: Vec::new() };
+        let mut s = Samples {
+            x0,
+            y0,
+            w,
+            h,
+            ns,
+            xs,
+            ys,
+            pos_x: Vec::new(),
+            pos_y: Vec::new(),
+            lane_x: Vec::new(),
+            lane_y: Vec::new(),
+        };
         let (mut pos_x, mut pos_y) = (Vec::with_capacity(w * h * ns), Vec::with_capacity(w * h * ns));
+        let lanes = if ns <= LANES { w * h * LANES } else { 0 };
+        let (mut lane_x, mut lane_y) = (vec![0.0; lanes], vec![0.0; lanes]);
         for py in y0..y0 + h as i64 {
             for px in x0..x0 + w as i64 {
                 for k in 0..ns {
                     let (x, y) = s.jittered(px, py, k);
+                    if lanes > 0 {
+                        let i = s.pixel(px, py) * LANES + k;
+                        lane_x[i] = x - px as f32;
+                        lane_y[i] = y - py as f32;
+                    }
                     pos_x.push(x);
                     pos_y.push(y);
                 }
             }
         }
-        (s.pos_x, s.pos_y) = (pos_x, pos_y);
+        (s.pos_x, s.pos_y, s.lane_x, s.lane_y) = (pos_x, pos_y, lane_x, lane_y);
         s
     }
 
@@ -445,6 +472,31 @@ struct BucketState<'a> {
     acc: Vec<Acc>,
     /// Visible points made in this bucket.
     points: u64,
+    /// The grid being sampled: its fragments per pixel, merged (see
+    /// [`BucketState::merge_frag`]) and stored when the grid is done.
+    merged: Vec<Merged>,
+    /// Per pixel of the region: the first of its merged fragments
+    /// (`u32::MAX` when none), chained by `Merged::next`.
+    merged_head: Vec<u32>,
+}
+
+/// What the micropolygons of one grid leave in one pixel, merged: the
+/// samples they cover and the sums of their centroid values, weighted by
+/// sample count.
+#[derive(Clone, Copy)]
+struct Merged {
+    pixel: u32,
+    next: u32,
+    mask: u64,
+    n: f32,
+    z: f32,
+    c: Vec3,
+    o: Vec3,
+    /// Depth range of the micropolygons merged in.
+    zlo: f32,
+    zhi: f32,
+    /// Their winding on screen (the two sides of a fold never merge).
+    front: bool,
 }
 
 /// A sample's composite of the visible points already known to be final.
@@ -902,6 +954,67 @@ impl<'a> BucketState<'a> {
         }
     }
 
+    /// Takes what one micropolygon of the grid being sampled leaves in a
+    /// pixel: `mask` of `n` samples valued at their centroid, from a
+    /// micropolygon of depths `zlo..=zhi` and screen winding `front`.
+    ///
+    /// Micropolygons of a grid that share a pixel tile it: they are merged
+    /// into one point with the union of their samples, valued at the
+    /// centroid of all of them — as a single micropolygon covering the same
+    /// samples would be. This is what the sampling's cost is for glow-like
+    /// layers: along every edge between micropolygons two points become
+    /// one, so a pixel holds about one point per layer. Only neighbours
+    /// merge: the same winding (the two sides of a silhouette fold stay
+    /// apart) and touching depth ranges (other layers of a folded grid
+    /// stay apart).
+    #[allow(clippy::too_many_arguments)]
+    fn merge_frag(&mut self, pixel: usize, mask: u64, n: f32, z: f32, c: Vec3, o: Vec3, (zlo, zhi): (f32, f32), front: bool) {
+        let eps = 1e-5 * zhi.abs().max(1.0);
+        let mut at = self.merged_head[pixel];
+        while at != u32::MAX {
+            let m = &mut self.merged[at as usize];
+            if m.front == front && zlo <= m.zhi + eps && zhi >= m.zlo - eps {
+                m.mask |= mask;
+                m.n += n;
+                m.z += z * n;
+                m.c += c * n;
+                m.o += o * n;
+                m.zlo = m.zlo.min(zlo);
+                m.zhi = m.zhi.max(zhi);
+                return;
+            }
+            at = m.next;
+        }
+        self.merged.push(Merged {
+            pixel: pixel as u32,
+            next: self.merged_head[pixel],
+            mask,
+            n,
+            z: z * n,
+            c: c * n,
+            o: o * n,
+            zlo,
+            zhi,
+            front,
+        });
+        self.merged_head[pixel] = (self.merged.len() - 1) as u32;
+    }
+
+    /// Stores the merged fragments of the grid just sampled, in the order
+    /// they were made.
+    fn emit_merged(&mut self, matte: bool) {
+        let merged = std::mem::take(&mut self.merged);
+        for m in &merged {
+            self.merged_head[m.pixel as usize] = u32::MAX;
+        }
+        for m in &merged {
+            let inv = 1.0 / m.n;
+            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, m.c * inv, m.o * inv, matte);
+        }
+        self.merged = merged;
+        self.merged.clear();
+    }
+
     fn update_pixel_max(&mut self, pixel: usize) {
         let ns = self.samples.ns;
         let zs = &self.opaque_z[pixel * ns..(pixel + 1) * ns];
@@ -961,8 +1074,21 @@ impl<'a> BucketState<'a> {
                     edge(a, b, c.x, c.y)
                 });
                 let convex = turn.iter().all(|&t| t > 0.0) || turn.iter().all(|&t| t < 0.0);
-                if convex && ns <= 64 && tri_a.ok && tri_b.ok {
-                    let quad = Quad::new(&ring, &turn);
+                let zr = (q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min), q.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max));
+                let front = turn[0] + turn[2] > 0.0;
+                // Convex quads, and quads with two corners in one (at a
+                // sphere's poles: a triangle), take the edge-plane path.
+                let fast = if ns > 64 {
+                    None
+                } else if convex && tri_a.ok && tri_b.ok {
+                    Some((Quad::new(&ring, &turn), None))
+                } else if tri_a.ok != tri_b.ok {
+                    let (t, v) = if tri_a.ok { (0, [q[0], q[1], q[3]]) } else { (1, [q[0], q[3], q[2]]) };
+                    Some((Quad::triangle(&v), Some(t)))
+                } else {
+                    None
+                };
+                if let Some((quad, only)) = fast {
                     let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
                     for py in py0..py1 {
                         for px in px0..px1 {
@@ -970,9 +1096,18 @@ impl<'a> BucketState<'a> {
                             // One point for the covered samples, valued at
                             // their centroid (z, Ci and Oi are linear over
                             // each triangle: the mean of the samples' own).
-                            let (w, tri) = match tri_a.at(cx, cy) {
-                                Some(w) => (w, tris[0].1),
-                                None => (tri_b.weights(cx, cy), tris[1].1),
+                            // The triangle is the side of the diagonal
+                            // (0, 3) it lies on.
+                            let (w, tri) = match only {
+                                Some(t) => (tris[t].0.weights(cx, cy), tris[t].1),
+                                None => {
+                                    let wa = tri_a.weights(cx, cy);
+                                    if wa[1] >= 0.0 {
+                                        (wa, tris[0].1)
+                                    } else {
+                                        (tri_b.weights(cx, cy), tris[1].1)
+                                    }
+                                }
                             };
                             let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
                             let (c, o) = if smooth {
@@ -984,7 +1119,7 @@ impl<'a> BucketState<'a> {
                                 (flat_c, flat_o)
                             };
                             let pixel = self.samples.pixel(px, py);
-                            self.add_frag(pixel, 0, mask, z, c, o, matte);
+                            self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
                         }
                     }
                     continue;
@@ -1019,12 +1154,17 @@ impl<'a> BucketState<'a> {
                             }
                             let inv = 1.0 / n as f32;
                             let (c, o) = if smooth { (cs * inv, os * inv) } else { (flat_c, flat_o) };
-                            self.add_frag(pixel, group, mask, zs * inv, c, o, matte);
+                            if ns <= 64 {
+                                self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
+                            } else {
+                                self.add_frag(pixel, group, mask, zs * inv, c, o, matte);
+                            }
                         }
                     }
                 }
             }
         }
+        self.emit_merged(matte);
         self.stats.micropolygons.fetch_add(mpolys, Ordering::Relaxed);
     }
 
@@ -1183,9 +1323,30 @@ impl Quad {
         Quad { origin: o, planes, lo, hi }
     }
 
+    /// The same for a (non-degenerate) triangle: its three edges, and a
+    /// fourth plane that every sample passes.
+    fn triangle(v: &[Vec3; 3]) -> Self {
+        let area = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[1].y - v[0].y) * (v[2].x - v[0].x);
+        let sign = if area > 0.0 { 1.0 } else { -1.0 };
+        let o = (v[0].x, v[0].y);
+        let mut planes = [[0.0, 0.0, 1.0]; 4];
+        let (mut lo, mut hi) = ([0.0; 4], [0.0; 4]);
+        for e in 0..3 {
+            let (a, b) = (v[e], v[(e + 1) % 3]);
+            let (ax, ay) = (a.x - o.0, a.y - o.1);
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let (pa, pb) = (-dy * sign, dx * sign);
+            let pc = (dy * ax - dx * ay) * sign + EDGE_TOLERANCE * area.abs();
+            planes[e] = [pa, pb, pc];
+            lo[e] = pa.min(0.0) + pb.min(0.0);
+            hi[e] = pa.max(0.0) + pb.max(0.0);
+        }
+        Quad { origin: o, planes, lo, hi }
+    }
+
     /// The samples of pixel (px, py) inside the quad, and their centroid
     /// (raster coordinates); `None` when there are none.
-    #[inline]
+    #[inline(never)]
     fn cover(&self, samples: &Samples, px: i64, py: i64) -> Option<(u64, f32, f32)> {
         let (rx, ry) = (px as f32 - self.origin.0, py as f32 - self.origin.1);
         let base: [f32; 4] = std::array::from_fn(|e| self.planes[e][0] * rx + self.planes[e][1] * ry + self.planes[e][2]);
@@ -1197,6 +1358,21 @@ impl Quad {
             // The whole pixel square is inside: every sample is covered.
             let full = u64::MAX >> (64 - ns);
             return Some((full, px as f32 + 0.5, py as f32 + 0.5));
+        }
+        if ns <= LANES {
+            // Every plane against every slot; an edge that does not cross
+            // the pixel gets a plane every sample passes (a select, so the
+            // planes stay in registers).
+            let planes: [[f32; 3]; 4] = std::array::from_fn(|e| {
+                let crosses = base[e] + self.lo[e] < 0.0;
+                let pl = &self.planes[e];
+                if crosses {
+                    [pl[0], pl[1], base[e]]
+                } else {
+                    [0.0, 0.0, 1.0]
+                }
+            });
+            return cover_lanes(samples, px, py, &planes);
         }
         // Only the edges that cross the pixel can reject a sample: one for
         // most pixels along a large micropolygon's border, two at corners.
@@ -1233,6 +1409,47 @@ impl Quad {
         }
         Some((mask, sx / n + fx, sy / n + fy))
     }
+}
+
+/// [`Quad::cover`] for a pixel of at most [`LANES`] samples: the four
+/// planes (taken at the pixel's corner) against every slot at once, a
+/// fixed-width loop without branches that compiles to vector code.
+#[inline(always)]
+fn cover_lanes(samples: &Samples, px: i64, py: i64, planes: &[[f32; 3]; 4]) -> Option<(u64, f32, f32)> {
+    let i0 = samples.pixel(px, py) * LANES;
+    let (Some(xs), Some(ys)) =
+        (samples.lane_x[i0..].first_chunk::<LANES>(), samples.lane_y[i0..].first_chunk::<LANES>())
+    else {
+        return None;
+    };
+    // Four samples at a time (one vector), four partial sums per quantity.
+    let ns = samples.ns;
+    let (mut mask, mut sx, mut sy, mut sn) = (0u64, [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+    for c in 0..LANES / 4 {
+        let x: [f32; 4] = std::array::from_fn(|l| xs[4 * c + l]);
+        let y: [f32; 4] = std::array::from_fn(|l| ys[4 * c + l]);
+        let mut ok = [true; 4];
+        for p in planes {
+            for l in 0..4 {
+                ok[l] &= p[0] * x[l] + p[1] * y[l] + p[2] >= 0.0;
+            }
+        }
+        let mut bits = 0u64;
+        for l in 0..4 {
+            ok[l] &= 4 * c + l < ns;
+            let f = f32::from(u8::from(ok[l]));
+            sx[l] += f * x[l];
+            sy[l] += f * y[l];
+            sn[l] += f;
+            bits |= u64::from(ok[l]) << l;
+        }
+        mask |= bits << (4 * c);
+    }
+    let (sx, sy, n) = (sx.iter().sum::<f32>(), sy.iter().sum::<f32>(), sn.iter().sum::<f32>());
+    if mask == 0 {
+        return None;
+    }
+    Some((mask, sx / n + px as f32, sy / n + py as f32))
 }
 
 /// The composited value of one sample.
@@ -1405,6 +1622,8 @@ fn render_bucket(
         prim_id: 0,
         acc: vec![Acc::default(); n],
         points: 0,
+        merged: Vec::new(),
+        merged_head: vec![u32::MAX; npix],
     };
     st.process_all(prims);
     for p in 0..st.lists.len() {

@@ -109,6 +109,52 @@ fn transparent_layers_composite_per_channel() {
 }
 
 #[test]
+fn a_grid_leaves_one_point_per_pixel_per_layer() {
+    // A disk of one-pixel micropolygons over the whole frame: each touches
+    // about four pixels, and those that share a pixel merge into one
+    // visible point; the composite is still exact.
+    let header = HEADER.replace("Format 200 200 1", "Format 64 64 1");
+    let rib = format!("{header}WorldBegin\nSurface \"constant\"\nOpacity 0.3 0.3 0.3\nDisk 2 3 360\nWorldEnd\n");
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let f = &c.frames[0];
+    let mp = f.stats.micropolygons.load(std::sync::atomic::Ordering::Relaxed);
+    let points = f.stats.visible_points.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(mp > 64 * 64, "{mp} micropolygons");
+    // Four 32x32 buckets, each sampling a one-pixel margin: 4 * 34 * 34
+    // pixels, plus the pixels along seams between the disk's grids (which
+    // hold a point of each). Unmerged, every micropolygon would leave a
+    // point in each of the ~4 pixels it touches.
+    let region = 4 * 34 * 34;
+    assert!(points >= region as u64 && points as f64 <= 1.2 * region as f64, "{points} points from {mp} micropolygons");
+    // (Within 1e-4: where the disk's pieces meet, grids diced at different
+    // rates leave hairline cracks that a few of the 65536 samples fall in.)
+    for ch in [0, 3] {
+        assert!((mean(f, ch) - 0.3).abs() < 1e-4, "channel {ch}: {}", mean(f, ch));
+    }
+}
+
+#[test]
+fn both_sides_of_a_transparent_sphere_composite() {
+    // Seen through, a sphere of opacity o is two layers where its disk is:
+    // the front and back halves of one grid never merge into one point.
+    let rib = format!("{HEADER}WorldBegin\nSurface \"constant\"\nOpacity 0.4 0.4 0.4\nTranslate 0 0 5\nSphere 0.6 -0.6 0.6 360\nWorldEnd\n");
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let fb = &c.frames[0].image;
+    let two = 1.0 - 0.6f32 * 0.6;
+    // Pixels well inside the disk (radius 60 pixels around the centre).
+    for (x, y) in [(100usize, 100usize), (70, 100), (100, 140), (130, 120)] {
+        let a = fb.rgba[(y * fb.width + x) * 4 + 3];
+        assert!((a - two).abs() < 1e-4, "alpha at ({x}, {y}): {a}, expected {two}");
+    }
+    // Its coverage-weighted mean: two layers over the disk's area.
+    let expected = std::f64::consts::PI * 0.36 / 4.0 * f64::from(two);
+    let got = mean(&c.frames[0], 3);
+    assert!((got - expected).abs() / expected < 0.005, "mean alpha {got} vs {expected}");
+}
+
+#[test]
 fn layers_behind_an_opaque_enough_stack_are_culled() {
     // Faint layers (0.98 transmission each) in front of a red disk: the
     // stack is opaque to `othreshold` (0.996) after 274 layers, so each
@@ -134,7 +180,11 @@ fn layers_behind_an_opaque_enough_stack_are_culled() {
         assert!((got - expected).abs() < 1e-4, "channel {ch}: {got}, expected {expected}");
     }
     let points = |f: &Frame| f.stats.visible_points.load(std::sync::atomic::Ordering::Relaxed);
-    assert!(points(&many) as f64 <= 1.05 * points(&few) as f64, "{} visible points for 1500 layers, {} for 300", points(&many), points(&few));
+    // A pixel's samples are found done when its list is flushed, every 64
+    // new points: the 1500-layer stack makes at most 64 layers more than
+    // the k that reach the threshold (all 300 of the other make points).
+    let bound = points(&few) as f64 * (k as f64 + 64.0) / 300.0;
+    assert!(points(&many) as f64 <= bound, "{} visible points for 1500 layers, {} for 300", points(&many), points(&few));
     assert!(many.stats.occlusion_culled.load(std::sync::atomic::Ordering::Relaxed) > 0);
 }
 
