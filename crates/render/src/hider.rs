@@ -478,6 +478,11 @@ struct BucketState<'a> {
     /// Per pixel of the region: the first of its merged fragments
     /// (`u32::MAX` when none), chained by `Merged::next`.
     merged_head: Vec<u32>,
+    /// Per pixel of the region: the serial of the last grid whose outline
+    /// reaches it (see [`BucketState::mark_outline`]).
+    outline: Vec<u32>,
+    /// Serial of the grid being sampled.
+    grid_serial: u32,
 }
 
 /// What the micropolygons of one grid leave in one pixel, merged: the
@@ -1022,34 +1027,109 @@ impl<'a> BucketState<'a> {
         self.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
     }
 
+    /// Marks the pixels that the outline of the grid's sampled
+    /// micropolygons reaches, for [`BucketState::sample_grid`]: the
+    /// micropolygons that take the edge-plane path (`regular`, with their
+    /// screen winding) tile a region of the screen, and a pixel that
+    /// meets that region but no edge of its outline — an edge between a
+    /// regular micropolygon and none, an irregular one, or one of the
+    /// other winding (a silhouette fold) — lies wholly inside it: all its
+    /// samples are covered, and the micropolygon holding the pixel's
+    /// centre gives its value, without testing samples. Only the outline's
+    /// pixels are sampled sample by sample. An edge marks the pixels of its
+    /// raster bound (widened past the edge tolerance): a superset of those
+    /// it crosses.
+    fn mark_outline(&mut self, grid: &Grid, raster: &[Vec3], winding: &[i8]) {
+        self.grid_serial = self.grid_serial.wrapping_add(1);
+        if self.grid_serial == 0 {
+            self.outline.fill(0);
+            self.grid_serial = 1;
+        }
+        let (nu, nv) = (grid.nu, grid.nv);
+        let s = &self.samples;
+        let (sx0, sy0, sx1, sy1) = (s.x0, s.y0, s.x0 + s.w as i64, s.y0 + s.h as i64);
+        let (w, serial) = (s.w, self.grid_serial);
+        let mp = |i: usize, j: usize| winding[j * (nu - 1) + i];
+        let mut mark = |a: Vec3, b: Vec3| {
+            const PAD: f32 = 0.05;
+            let px0 = ((a.x.min(b.x) - PAD).floor() as i64).max(sx0);
+            let px1 = ((a.x.max(b.x) + PAD).floor() as i64 + 1).min(sx1);
+            let py0 = ((a.y.min(b.y) - PAD).floor() as i64).max(sy0);
+            let py1 = ((a.y.max(b.y) + PAD).floor() as i64 + 1).min(sy1);
+            for py in py0..py1 {
+                let row = (py - sy0) as usize * w;
+                for px in px0..px1 {
+                    self.outline[row + (px - sx0) as usize] = serial;
+                }
+            }
+        };
+        // An edge is on the outline unless both its micropolygons are
+        // regular with the same winding; it matters only if one is regular.
+        let on_outline = |x: i8, y: i8| (x != 0 || y != 0) && x != y;
+        for j in 0..nv {
+            for i in 0..nu - 1 {
+                let below = if j > 0 { mp(i, j - 1) } else { 0 };
+                let above = if j + 1 < nv { mp(i, j) } else { 0 };
+                if on_outline(below, above) {
+                    mark(raster[j * nu + i], raster[j * nu + i + 1]);
+                }
+            }
+        }
+        for j in 0..nv - 1 {
+            for i in 0..nu {
+                let left = if i > 0 { mp(i - 1, j) } else { 0 };
+                let right = if i + 1 < nu { mp(i, j) } else { 0 };
+                if on_outline(left, right) {
+                    mark(raster[j * nu + i], raster[(j + 1) * nu + i]);
+                }
+            }
+        }
+    }
+
     fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
         let behind: Vec<bool> = (0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)).collect();
         let two_sided = prim.attrs.sides != 1;
         let matte = prim.attrs.matte;
         let smooth = prim.attrs.smooth;
+        let ns = self.samples.ns;
+        let corners = |i: usize, j: usize| [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
+        // Which micropolygons are sampled, and which of those take the
+        // edge-plane path (with their winding): the outline between those
+        // and the rest is sampled sample by sample, the inside by centres.
+        // (The outline is the same in every bucket: it does not depend on
+        // the occlusion test, whose culled micropolygons hide nothing.)
+        let sampled = |i: usize, j: usize| {
+            let ids = corners(i, j);
+            !ids.iter().any(|&k| behind[k]) && (two_sided || ng_facing(grid, &ids))
+        };
+        let winding: Vec<i8> = (0..nv - 1)
+            .flat_map(|j| (0..nu - 1).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                if ns > 64 || !sampled(i, j) {
+                    return 0;
+                }
+                let shape = MpShape::new(&corners(i, j).map(|k| raster[k]));
+                match shape.kind {
+                    MpKind::Irregular => 0,
+                    _ if shape.front => 1,
+                    _ => -1,
+                }
+            })
+            .collect();
+        self.mark_outline(grid, raster, &winding);
+        let serial = self.grid_serial;
         let s = &self.samples;
         let (sx0, sy0) = (s.x0, s.y0);
         let (sx1, sy1) = (s.x0 + s.w as i64, s.y0 + s.h as i64);
-        let ns = s.ns;
         let mut mpolys = 0u64;
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
-                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) {
+                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) || !sampled(i, j) {
                     continue;
                 }
-                let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
-                if ids.iter().any(|&k| behind[k]) {
-                    continue;
-                }
+                let ids = corners(i, j);
                 let q = ids.map(|k| raster[k]);
-                if !two_sided {
-                    // Backfacing in raster space (y down): signed area.
-                    let e = ng_facing(grid, &ids);
-                    if !e {
-                        continue;
-                    }
-                }
                 let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
                 let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
                 let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
@@ -1067,37 +1147,41 @@ impl<'a> BucketState<'a> {
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
-                let ring = [q[0], q[1], q[3], q[2]];
-                let edge = |a: Vec3, b: Vec3, x: f32, y: f32| (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x);
-                let turn: [f32; 4] = std::array::from_fn(|e| {
-                    let (a, b, c) = (ring[e], ring[(e + 1) % 4], ring[(e + 2) % 4]);
-                    edge(a, b, c.x, c.y)
-                });
-                let convex = turn.iter().all(|&t| t > 0.0) || turn.iter().all(|&t| t < 0.0);
+                let shape = MpShape::new(&q);
                 let zr = (q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min), q.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max));
-                let front = turn[0] + turn[2] > 0.0;
+                let front = shape.front;
                 // Convex quads, and quads with two corners in one (at a
                 // sphere's poles: a triangle), take the edge-plane path.
-                let fast = if ns > 64 {
-                    None
-                } else if convex && tri_a.ok && tri_b.ok {
-                    Some((Quad::new(&ring, &turn), None))
-                } else if tri_a.ok != tri_b.ok {
-                    let (t, v) = if tri_a.ok { (0, [q[0], q[1], q[3]]) } else { (1, [q[0], q[3], q[2]]) };
-                    Some((Quad::triangle(&v), Some(t)))
-                } else {
-                    None
+                let fast = match shape.kind {
+                    _ if ns > 64 => None,
+                    MpKind::Quad => Some((Quad::new(&shape.ring, &shape.turn), None)),
+                    MpKind::Triangle(0) => Some((Quad::triangle(&[q[0], q[1], q[3]]), Some(0))),
+                    MpKind::Triangle(_) => Some((Quad::triangle(&[q[0], q[3], q[2]]), Some(1))),
+                    MpKind::Irregular => None,
                 };
                 if let Some((quad, only)) = fast {
                     let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
+                    let full = u64::MAX >> (64 - ns);
                     for py in py0..py1 {
                         for px in px0..px1 {
-                            let Some((mask, cx, cy)) = quad.cover(&self.samples, px, py) else { continue };
-                            // One point for the covered samples, valued at
+                            let pixel = self.samples.pixel(px, py);
+                            // Inside the grid's outline the pixel is covered:
+                            // the micropolygon holding its centre gives the
+                            // point (two on a shared edge merge); on the
+                            // outline, the covered samples give it, valued at
                             // their centroid (z, Ci and Oi are linear over
                             // each triangle: the mean of the samples' own).
-                            // The triangle is the side of the diagonal
-                            // (0, 3) it lies on.
+                            let (mask, cx, cy) = if self.outline[pixel] != serial {
+                                if !quad.holds_centre(px, py) {
+                                    continue;
+                                }
+                                (full, px as f32 + 0.5, py as f32 + 0.5)
+                            } else {
+                                let Some(c) = quad.cover(&self.samples, px, py) else { continue };
+                                c
+                            };
+                            // The triangle is the side of the diagonal (0, 3)
+                            // the point lies on.
                             let (w, tri) = match only {
                                 Some(t) => (tris[t].0.weights(cx, cy), tris[t].1),
                                 None => {
@@ -1118,7 +1202,6 @@ impl<'a> BucketState<'a> {
                             } else {
                                 (flat_c, flat_o)
                             };
-                            let pixel = self.samples.pixel(px, py);
                             self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
                         }
                     }
@@ -1205,6 +1288,49 @@ impl<'a> BucketState<'a> {
             }
         }
         self.stats.micropolygons.fetch_add(grid.len() as u64, Ordering::Relaxed);
+    }
+}
+
+/// How a micropolygon is sampled.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum MpKind {
+    /// Convex, by its four edge planes.
+    Quad,
+    /// Two corners in one: the triangle (0, 1, 3) or (0, 3, 2) of its
+    /// two, by its three edges.
+    Triangle(u8),
+    /// Anything else (non-convex, degenerate): sample by sample against
+    /// its two triangles.
+    Irregular,
+}
+
+/// A micropolygon's raster shape: its corners in order around it, the
+/// doubled signed area of each corner's triangle, its kind and winding.
+struct MpShape {
+    ring: [Vec3; 4],
+    turn: [f32; 4],
+    kind: MpKind,
+    front: bool,
+}
+
+impl MpShape {
+    /// From the grid-order corners (i, j), (i+1, j), (i, j+1), (i+1, j+1).
+    fn new(q: &[Vec3; 4]) -> Self {
+        let ring = [q[0], q[1], q[3], q[2]];
+        let edge = |a: Vec3, b: Vec3, c: Vec3| (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+        let turn: [f32; 4] = std::array::from_fn(|e| edge(ring[e], ring[(e + 1) % 4], ring[(e + 2) % 4]));
+        // turn[0] and turn[2] are the doubled areas of the triangles
+        // (0, 1, 3) and (0, 3, 2), with the ring's winding.
+        let ok = |a: f32| a != 0.0 && a.is_finite();
+        let convex = turn.iter().all(|&t| t > 0.0) || turn.iter().all(|&t| t < 0.0);
+        let kind = if convex {
+            MpKind::Quad
+        } else if ok(turn[0]) != ok(turn[2]) {
+            MpKind::Triangle(if ok(turn[0]) { 0 } else { 1 })
+        } else {
+            MpKind::Irregular
+        };
+        MpShape { ring, turn, kind, front: turn[0] + turn[2] > 0.0 }
     }
 }
 
@@ -1344,6 +1470,14 @@ impl Quad {
         Quad { origin: o, planes, lo, hi }
     }
 
+    /// Whether the centre of pixel (px, py) is inside (within the edge
+    /// tolerance).
+    #[inline]
+    fn holds_centre(&self, px: i64, py: i64) -> bool {
+        let (rx, ry) = (px as f32 + 0.5 - self.origin.0, py as f32 + 0.5 - self.origin.1);
+        self.planes.iter().all(|p| p[0] * rx + p[1] * ry + p[2] >= 0.0)
+    }
+
     /// The samples of pixel (px, py) inside the quad, and their centroid
     /// (raster coordinates); `None` when there are none.
     #[inline(never)]
@@ -1360,18 +1494,23 @@ impl Quad {
             return Some((full, px as f32 + 0.5, py as f32 + 0.5));
         }
         if ns <= LANES {
-            // Every plane against every slot; an edge that does not cross
-            // the pixel gets a plane every sample passes (a select, so the
-            // planes stay in registers).
-            let planes: [[f32; 3]; 4] = std::array::from_fn(|e| {
-                let crosses = base[e] + self.lo[e] < 0.0;
-                let pl = &self.planes[e];
-                if crosses {
-                    [pl[0], pl[1], base[e]]
-                } else {
-                    [0.0, 0.0, 1.0]
-                }
-            });
+            // Only the edges that cross the pixel can reject a sample: one
+            // for most pixels along a large micropolygon's border, two at
+            // its corners; tested against every slot at once.
+            let crossing: u32 = (0..4).map(|e| u32::from(base[e] + self.lo[e] < 0.0) << e).sum();
+            let plane = |e: u32| {
+                let pl = &self.planes[e as usize];
+                [pl[0], pl[1], base[e as usize]]
+            };
+            let first = crossing.trailing_zeros();
+            let rest = crossing & crossing.wrapping_sub(1);
+            if rest == 0 {
+                return cover_lanes(samples, px, py, &[plane(first)]);
+            }
+            if rest & rest.wrapping_sub(1) == 0 {
+                return cover_lanes(samples, px, py, &[plane(first), plane(rest.trailing_zeros())]);
+            }
+            let planes: [[f32; 3]; 4] = std::array::from_fn(|e| if crossing >> e & 1 == 1 { plane(e as u32) } else { [0.0, 0.0, 1.0] });
             return cover_lanes(samples, px, py, &planes);
         }
         // Only the edges that cross the pixel can reject a sample: one for
@@ -1411,11 +1550,11 @@ impl Quad {
     }
 }
 
-/// [`Quad::cover`] for a pixel of at most [`LANES`] samples: the four
-/// planes (taken at the pixel's corner) against every slot at once, a
-/// fixed-width loop without branches that compiles to vector code.
+/// [`Quad::cover`] for a pixel of at most [`LANES`] samples: the `P`
+/// planes (taken at the pixel's corner) against four slots at a time, a
+/// loop without branches that compiles to vector code.
 #[inline(always)]
-fn cover_lanes(samples: &Samples, px: i64, py: i64, planes: &[[f32; 3]; 4]) -> Option<(u64, f32, f32)> {
+fn cover_lanes<const P: usize>(samples: &Samples, px: i64, py: i64, planes: &[[f32; 3]; P]) -> Option<(u64, f32, f32)> {
     let i0 = samples.pixel(px, py) * LANES;
     let (Some(xs), Some(ys)) =
         (samples.lane_x[i0..].first_chunk::<LANES>(), samples.lane_y[i0..].first_chunk::<LANES>())
@@ -1425,7 +1564,7 @@ fn cover_lanes(samples: &Samples, px: i64, py: i64, planes: &[[f32; 3]; 4]) -> O
     // Four samples at a time (one vector), four partial sums per quantity.
     let ns = samples.ns;
     let (mut mask, mut sx, mut sy, mut sn) = (0u64, [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
-    for c in 0..LANES / 4 {
+    for c in 0..ns.div_ceil(4) {
         let x: [f32; 4] = std::array::from_fn(|l| xs[4 * c + l]);
         let y: [f32; 4] = std::array::from_fn(|l| ys[4 * c + l]);
         let mut ok = [true; 4];
@@ -1624,6 +1763,8 @@ fn render_bucket(
         points: 0,
         merged: Vec::new(),
         merged_head: vec![u32::MAX; npix],
+        outline: vec![0; npix],
+        grid_serial: 0,
     };
     st.process_all(prims);
     for p in 0..st.lists.len() {
