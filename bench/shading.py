@@ -14,6 +14,10 @@ from __future__ import annotations
 
 import argparse
 import os
+
+# OpenBLAS worker threads spin after numpy's linear algebra (the set-up's
+# norms) and would take cores from whichever side runs next.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import time
 from collections.abc import Callable
 from typing import TypeVar

@@ -101,7 +101,7 @@ fn shade_points<'py>(
     grid: usize,
     threads: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use numpy::{PyArrayMethods, PyReadonlyArrayDyn, ToPyArray};
+    use numpy::{PyArrayMethods, PyReadonlyArrayDyn};
     use rayon::prelude::*;
     let surface = find_shader(shader)?;
     let vals = shader_values(params)?;
@@ -146,8 +146,13 @@ fn shade_points<'py>(
     let grid = grid.max(1);
     let rows: Vec<(&'static str, &[f32], usize)> =
         arrays.iter().filter_map(|(g, a, c)| a.as_slice().ok().map(|s| (*g, s, *c))).collect();
-    let mut ci = vec![0.0f32; 3 * n];
-    let mut oi = vec![0.0f32; 3 * n];
+    // The results go straight into the numpy arrays returned.
+    let ci_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
+    let oi_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
+    let (mut ci_w, mut oi_w) = (ci_arr.readwrite(), oi_arr.readwrite());
+    let not_contiguous = |_| pyo3::exceptions::PyRuntimeError::new_err("a new numpy array is not contiguous");
+    let ci = ci_w.as_slice_mut().map_err(not_contiguous)?;
+    let oi = oi_w.as_slice_mut().map_err(not_contiguous)?;
     let run_all = |ci: &mut [f32], oi: &mut [f32]| {
         ci.par_chunks_mut(3 * grid).zip(oi.par_chunks_mut(3 * grid)).enumerate().for_each(|(k, (co, oo))| {
             let a = k * grid;
@@ -179,16 +184,17 @@ fn shade_points<'py>(
     py.detach(|| {
         if threads > 0 {
             match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-                Ok(pool) => pool.install(|| run_all(&mut ci, &mut oi)),
-                Err(_) => run_all(&mut ci, &mut oi),
+                Ok(pool) => pool.install(|| run_all(ci, oi)),
+                Err(_) => run_all(ci, oi),
             }
         } else {
-            run_all(&mut ci, &mut oi)
+            run_all(ci, oi)
         }
     });
+    drop((ci_w, oi_w));
     let d = PyDict::new(py);
-    d.set_item("Ci", ci.to_pyarray(py).reshape([n, 3])?)?;
-    d.set_item("Oi", oi.to_pyarray(py).reshape([n, 3])?)?;
+    d.set_item("Ci", ci_arr)?;
+    d.set_item("Oi", oi_arr)?;
     Ok(d)
 }
 

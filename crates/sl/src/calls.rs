@@ -9,7 +9,7 @@ use std::sync::Arc;
 use glam::{Mat4, Vec3};
 
 use crate::builtins::{color, noise, spline, Bi, Msg, XfForm, XfKind, M1, M2, M3};
-use crate::ops::{f1, mat, plane, set_mat, set_v3, v3, Out3, View};
+use crate::ops::{f1, inv_length_or_zero, mat, normalize_or_zero3, plane, pow_unit, set_mat, set_v3, v3, Out3, View};
 use crate::types::Base;
 use crate::vm::{Ctx, Value};
 
@@ -274,8 +274,18 @@ pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
         }
         Bi::Normalize => {
             let x = View::of(ctx, a[0]);
-            let mut o = Out3::of(&mut d, dw);
-            (0..dw).for_each(|i| o.set(i, x.v(i).normalize_or_zero()));
+            let o = Out3::of(&mut d, dw);
+            match x.planes(dw) {
+                Some((xs, ys, zs)) => {
+                    for i in 0..dw {
+                        (o.x[i], o.y[i], o.z[i]) = normalize_or_zero3(xs[i], ys[i], zs[i]);
+                    }
+                }
+                None => {
+                    let mut o = o;
+                    (0..dw).for_each(|i| o.set(i, x.v(i).normalize_or_zero()));
+                }
+            }
         }
         Bi::Distance => (0..dw).for_each(|i| d[i] = v3(ctx, a[0], i).distance(v3(ctx, a[1], i))),
         Bi::Ptlined => {
@@ -710,6 +720,41 @@ fn lighting(ctx: &mut Ctx<'_>, f: Bi, a: &[usize], d: &mut [f32], dw: usize) {
     for l in lights.iter().filter(|l| !l.ambient) {
         let (lx, ly, lz) = (&l.ln[..dw], &l.ln[l.n..l.n + dw], &l.ln[2 * l.n..2 * l.n + dw]);
         let (cx, cy, cz) = (&l.cl[..dw], &l.cl[l.n..l.n + dw], &l.cl[2 * l.n..2 * l.n + dw]);
+        // Varying N and V with a uniform roughness (the usual case): the
+        // same formulas without branches, over planes, in vector lanes.
+        let uniform_k = f == Bi::Diffuse || kv.planes(dw).is_none();
+        if let (Some((nx, ny, nz)), Some((vx, vy, vz)), true, Bi::Diffuse | Bi::Specular) =
+            (nv.planes(dw), vv.planes(dw), uniform_k, f)
+        {
+            let n = nx.iter().zip(ny).zip(nz).map(|((x, y), z)| (*x, *y, *z));
+            let ld = lx.iter().zip(ly).zip(lz).map(|((x, y), z)| (*x, *y, *z));
+            let cl = cx.iter().zip(cy).zip(cz).map(|((x, y), z)| (*x, *y, *z));
+            let out = o.x.iter_mut().zip(o.y.iter_mut()).zip(o.z.iter_mut());
+            if f == Bi::Diffuse {
+                for ((((ox, oy), oz), (nx, ny, nz)), ((lx, ly, lz), (cx, cy, cz))) in out.zip(n).zip(ld.zip(cl)) {
+                    let k = (nx * lx + ny * ly + nz * lz).max(0.0);
+                    *ox += cx * k;
+                    *oy += cy * k;
+                    *oz += cz * k;
+                }
+            } else {
+                let inv_rough = 1.0 / kv.f(0).max(1e-4);
+                let v = vx.iter().zip(vy).zip(vz).map(|((x, y), z)| (*x, *y, *z));
+                for ((((ox, oy), oz), ((nx, ny, nz), (vx, vy, vz))), ((lx, ly, lz), (cx, cy, cz))) in
+                    out.zip(n.zip(v)).zip(ld.zip(cl))
+                {
+                    let cosl = nx * lx + ny * ly + nz * lz;
+                    let (hx, hy, hz) = (lx + vx, ly + vy, lz + vz);
+                    let c = (nx * hx + ny * hy + nz * hz) * inv_length_or_zero(hx, hy, hz);
+                    let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough);
+                    let k = if cosl > 0.0 && c > 0.0 { p } else { 0.0 };
+                    *ox += cx * k;
+                    *oy += cy * k;
+                    *oz += cz * k;
+                }
+            }
+            continue;
+        }
         for i in 0..dw {
             let ld = Vec3::new(lx[i], ly[i], lz[i]);
             let nn = nv.v(i);

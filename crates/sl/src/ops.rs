@@ -56,6 +56,66 @@ impl<'f> View<'f> {
     pub(crate) fn f(&self, i: usize) -> f32 {
         self.x[i * self.step]
     }
+
+    /// The three planes' first `n` values, if the register is varying
+    /// (for loops that the compiler vectorizes).
+    #[inline]
+    pub(crate) fn planes(&self, n: usize) -> Option<(&'f [f32], &'f [f32], &'f [f32])> {
+        (self.step == 1 && self.x.len() >= n).then(|| (&self.x[..n], &self.y[..n], &self.z[..n]))
+    }
+}
+
+/// `1 / |(x, y, z)|`, or 0 where that is not a positive finite number
+/// (glam's `normalize_or_zero` rule), without a branch.
+#[inline(always)]
+pub(crate) fn inv_length_or_zero(x: f32, y: f32, z: f32) -> f32 {
+    let r = 1.0 / (x * x + y * y + z * z).sqrt();
+    if r.is_finite() && r > 0.0 {
+        r
+    } else {
+        0.0
+    }
+}
+
+/// `(x, y, z)` normalised, or zero (exactly glam's `normalize_or_zero`),
+/// without a branch.
+#[inline(always)]
+pub(crate) fn normalize_or_zero3(x: f32, y: f32, z: f32) -> (f32, f32, f32) {
+    let r = inv_length_or_zero(x, y, z);
+    if r > 0.0 {
+        (x * r, y * r, z * r)
+    } else {
+        (0.0, 0.0, 0.0)
+    }
+}
+
+/// `x^y` for `x` in (0, 1] and `y` >= 0, the specular lobe's power, as
+/// `exp2(y log2 x)` with polynomials: relative error about 1e-6, inline
+/// and without branches so the lighting loops vectorize (libm's `powf` is
+/// a call per point). Other arguments give unspecified results; callers
+/// select them away.
+#[inline(always)]
+pub(crate) fn pow_unit(x: f32, y: f32) -> f32 {
+    // log2 x: x = m 2^e with m in [sqrt(1/2), sqrt(2)); log2 m from the
+    // series of atanh in t = (m - 1) / (m + 1), |t| <= 0.172.
+    let bits = x.to_bits();
+    let mut e = ((bits >> 23) & 0xff) as i32 - 127;
+    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    if m > std::f32::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let series = t * (2.0 + t2 * (2.0 / 3.0 + t2 * (2.0 / 5.0 + t2 * (2.0 / 7.0 + t2 * (2.0 / 9.0)))));
+    let l = e as f32 + series * std::f32::consts::LOG2_E;
+    // exp2 of y l = n + f, f in [-1/2, 1/2]: Taylor series of e^(f ln 2).
+    let v = (y * l).clamp(-126.0, 127.0);
+    // Round to nearest by the 1.5 * 2^23 trick (no SSE4.1 `round` needed).
+    let n = (v + 12_582_912.0) - 12_582_912.0;
+    let f = (v - n) * std::f32::consts::LN_2;
+    let p = 1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0 + f * (1.0 / 5040.0)))))));
+    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
 }
 
 /// Writes triples into the planes of a destination buffer.
@@ -263,4 +323,28 @@ pub(crate) fn select(ctx: &mut Ctx<'_>, dst: usize, c: usize, a: usize, b: usize
         }
     }
     ctx.frame.f[dst] = d;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_power_matches_powf() {
+        for i in 0..=2000 {
+            let x = (i as f32 / 2000.0).max(1e-30);
+            for y in [0.0f32, 0.5, 1.0, 4.0, 10.0, 37.5, 400.0] {
+                let (got, want) = (pow_unit(x, y), x.powf(y));
+                assert!((got - want).abs() <= 1e-5 * want + 1e-37, "{x}^{y}: {got} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_length_follows_normalize_or_zero() {
+        for v in [glam::Vec3::new(3.0, 4.0, 12.0), glam::Vec3::new(1e-30, 0.0, 0.0), glam::Vec3::ZERO, glam::Vec3::splat(f32::INFINITY)] {
+            let (x, y, z) = normalize_or_zero3(v.x, v.y, v.z);
+            assert_eq!(glam::Vec3::new(x, y, z), v.normalize_or_zero(), "{v}");
+        }
+    }
 }

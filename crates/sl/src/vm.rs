@@ -6,7 +6,7 @@
 //! only the writes to named variables ([`Inst::Move`], [`Inst::SetElem`])
 //! look at them.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use glam::{Mat4, Vec3};
 
@@ -96,6 +96,40 @@ pub struct Instance {
     pub current_from_shader: Mat4,
     /// Light categories (`__category`), for `illuminance("cat", ...)`.
     pub categories: Vec<String>,
+    /// For a light whose results do not depend on the surface point (see
+    /// [`Instance::point_independent`]): its run on one point, made on
+    /// first use and broadcast to every grid after.
+    uniform_light: std::sync::OnceLock<UniformLight>,
+}
+
+/// A point-independent light's result: on one point, and broadcast to the
+/// grid sizes asked for so far.
+#[derive(Debug)]
+struct UniformLight {
+    one: LightResult,
+    wide: Mutex<Vec<(usize, usize, Arc<LightResult>)>>,
+}
+
+impl Clone for UniformLight {
+    fn clone(&self) -> Self {
+        UniformLight { one: self.one.clone(), wide: Mutex::new(Vec::new()) }
+    }
+}
+
+impl UniformLight {
+    /// The result over `n` points, as light `index`.
+    fn over(&self, n: usize, index: usize) -> Arc<LightResult> {
+        let mut wide = self.wide.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(r) = wide.iter().find(|w| w.0 == n && w.1 == index) {
+            return r.2.clone();
+        }
+        let r = Arc::new(self.one.broadcast(n, index));
+        // Grid sizes are few (the dicing rates); keep a bounded number.
+        if wide.len() < 1024 {
+            wide.push((n, index, r.clone()));
+        }
+        r
+    }
 }
 
 impl Instance {
@@ -117,7 +151,22 @@ impl Instance {
             }
         }
         let varying = vec![false; v.len()];
-        (Instance { shader, values: v, varying, current_from_shader, categories }, unknown)
+        let uniform_light = std::sync::OnceLock::new();
+        (Instance { shader, values: v, varying, current_from_shader, categories, uniform_light }, unknown)
+    }
+
+    /// Whether this light computes the same for every surface point of
+    /// every grid: it reads no global but the `L`, `Cl` and `Ol` it sets
+    /// (so no `Ps`, no `illuminate` from a position), its values are
+    /// uniform, and the compiler found nothing else varying in it (which
+    /// rules out `random()` and the like). `distantlight` and
+    /// `ambientlight` are such lights: they run once, not once per grid.
+    pub fn point_independent(&self) -> bool {
+        let sh = &self.shader;
+        sh.kind == ShaderKind::Light
+            && sh.globals.iter().all(|(name, _)| matches!(*name, "L" | "Cl" | "Ol"))
+            && !self.varying.iter().any(|&v| v)
+            && sh.regs.iter().enumerate().all(|(r, info)| !info.varying || sh.globals.iter().any(|g| g.1 as usize == r))
     }
 }
 
@@ -229,6 +278,73 @@ pub struct LightResult {
     pub index: usize,
 }
 
+impl LightResult {
+    /// A one-point result repeated over `n` points, for light `index`.
+    fn broadcast(&self, n: usize, index: usize) -> LightResult {
+        let wide = |v: &[f32]| {
+            let mut out = Vec::with_capacity(v.len() * n);
+            for &x in v {
+                out.resize(out.len() + n, x);
+            }
+            out
+        };
+        let mut frame = self.frame.clone();
+        // Every register is one value wide: reads broadcast them.
+        frame.n = n;
+        LightResult {
+            ambient: self.ambient,
+            l: wide(&self.l),
+            ln: wide(&self.ln),
+            n,
+            cl: wide(&self.cl),
+            ol: wide(&self.ol),
+            lit: vec![self.lit.first().copied().unwrap_or(false); n],
+            frame,
+            index,
+        }
+    }
+}
+
+/// Runs light `light` over the `n` points of `g`.
+fn light_result(light: &Instance, g: &Globals, services: &dyn Services, n: usize, index: usize) -> LightResult {
+    let env = Env { services, lights: &[], peers: &[] };
+    let mut ctx = Ctx::new(light, g, &env);
+    ctx.init_globals();
+    ctx.init_params();
+    ctx.regions.push(0);
+    ctx.exec(&light.shader.code);
+    let ambient = ctx.lit.is_none();
+    let lit = ctx.lit.take().unwrap_or_else(|| vec![false; n]);
+    let sh = &light.shader;
+    let read = |name: &str| sh.global(name).map(|r| ctx.frame.read(r)).unwrap_or_else(|| vec![0.0; 3 * n]);
+    let mut l = read("L");
+    for x in &mut l {
+        *x = -*x;
+    }
+    let mut cl = read("Cl");
+    let ol = read("Ol");
+    if !ambient {
+        for (i, &on) in lit.iter().enumerate() {
+            if !on {
+                cl[i] = 0.0;
+                cl[n + i] = 0.0;
+                cl[2 * n + i] = 0.0;
+            }
+        }
+    }
+    let mut ln = l.clone();
+    for i in 0..n {
+        let v = Vec3::new(l[i], l[n + i], l[2 * n + i]).normalize_or_zero();
+        ln[i] = v.x;
+        ln[n + i] = v.y;
+        ln[2 * n + i] = v.z;
+    }
+    LightResult { ambient, l, ln, n, cl, ol, lit, frame: ctx.frame, index }
+}
+
+/// The lights' results for one grid.
+pub(crate) type Lights = Arc<Vec<Arc<LightResult>>>;
+
 /// Register storage of one run.
 #[derive(Clone, Debug, Default)]
 pub struct Frame {
@@ -330,9 +446,11 @@ pub struct Ctx<'a> {
     masks: Vec<Mask>,
     loops: Vec<(usize, usize)>,
     regions: Vec<usize>,
-    pub(crate) light_cache: Option<(Vec<f32>, Arc<Vec<LightResult>>)>,
+    /// The lights' results and the points they were computed for (`None`:
+    /// the grid's own P, which a shader that does not name P cannot change).
+    pub(crate) light_cache: Option<(Option<Vec<f32>>, Lights)>,
     /// The light whose `illuminance` pass is running (for lightsource()).
-    pub(crate) current_light: Option<(Arc<Vec<LightResult>>, usize)>,
+    pub(crate) current_light: Option<(Lights, usize)>,
     /// For light shaders: where illuminate/solar reached, and whether any ran.
     pub(crate) lit: Option<Vec<bool>>,
     pub(crate) random_calls: u64,
@@ -787,9 +905,15 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    fn lights_for(&mut self, p: &[f32]) -> Arc<Vec<LightResult>> {
+    /// The lights' results at points `p`; `grid_p`: `p` is the grid's own
+    /// P (the cache then needs no copy of it).
+    fn lights_for(&mut self, p: &[f32], grid_p: bool) -> Lights {
         if let Some((key, res)) = &self.light_cache {
-            if key.as_slice() == p {
+            let same = match key {
+                None => grid_p || self.g.var("P").is_some_and(|v| v == p),
+                Some(k) => k.as_slice() == p,
+            };
+            if same {
                 return res.clone();
             }
         }
@@ -803,8 +927,12 @@ impl<'a> Ctx<'a> {
             uniforms: self.g.uniforms.clone(),
             prim_vars: Vec::new(),
         };
-        let used = |name: &str| self.env.lights.iter().any(|l| l.shader.global(name).is_some());
-        g.set_var("Ps", p.to_vec());
+        // The surface's points and variables, for the lights that read them.
+        let per_point = |l: &&Instance| !l.point_independent();
+        let used = |name: &str| self.env.lights.iter().filter(per_point).any(|l| l.shader.global(name).is_some());
+        if self.env.lights.iter().any(|l| per_point(&l)) {
+            g.set_var("Ps", p.to_vec());
+        }
         if used("P") {
             g.set_var("P", p.to_vec());
         }
@@ -815,63 +943,44 @@ impl<'a> Ctx<'a> {
         }
         let n = self.n;
         for (index, light) in self.env.lights.iter().enumerate() {
-            let env = Env { services: self.env.services, lights: &[], peers: &[] };
-            let mut ctx = Ctx::new(light, &g, &env);
-            ctx.init_globals();
-            ctx.init_params();
-            ctx.regions.push(0);
-            ctx.exec(&light.shader.code);
-            let ambient = ctx.lit.is_none();
-            let lit = ctx.lit.take().unwrap_or_else(|| vec![false; n]);
-            let sh = &light.shader;
-            let read = |name: &str| sh.global(name).map(|r| ctx.frame.read(r)).unwrap_or_else(|| vec![0.0; 3 * n]);
-            let mut l = read("L");
-            for x in &mut l {
-                *x = -*x;
+            if light.point_independent() {
+                let u = light.uniform_light.get_or_init(|| {
+                    let g1 = Globals { nu: 1, nv: 1, connected: false, seed: self.g.seed, ..Default::default() };
+                    UniformLight { one: light_result(light, &g1, self.env.services, 1, index), wide: Mutex::new(Vec::new()) }
+                });
+                results.push(u.over(n, index));
+                continue;
             }
-            let mut cl = read("Cl");
-            let ol = read("Ol");
-            if !ambient {
-                for (i, &on) in lit.iter().enumerate() {
-                    if !on {
-                        cl[i] = 0.0;
-                        cl[n + i] = 0.0;
-                        cl[2 * n + i] = 0.0;
-                    }
-                }
-            }
-            let mut ln = l.clone();
-            for i in 0..n {
-                let v = Vec3::new(l[i], l[n + i], l[2 * n + i]).normalize_or_zero();
-                ln[i] = v.x;
-                ln[n + i] = v.y;
-                ln[2 * n + i] = v.z;
-            }
-            results.push(LightResult { ambient, l, ln, n, cl, ol, lit, frame: ctx.frame, index });
+            results.push(Arc::new(light_result(light, &g, self.env.services, n, index)));
         }
         let res = Arc::new(results);
-        self.light_cache = Some((p.to_vec(), res.clone()));
+        self.light_cache = Some(((!grid_p).then(|| p.to_vec()), res.clone()));
         res
     }
 
     /// The light results for the current value of the global P.
-    pub(crate) fn lights_at_p(&mut self) -> Arc<Vec<LightResult>> {
-        if let Some((key, res)) = &self.light_cache {
-            // P is a register when the shader names it (and may change it),
-            // else the grid's own points, which stay as they are.
-            let same = match self.shader.global("P") {
-                Some(r) => self.frame.w[r as usize] == self.n && key.as_slice() == self.frame.f[r as usize].as_slice(),
-                None => self.g.var("P").is_some_and(|v| key.as_slice() == v),
-            };
-            if same {
-                return res.clone();
+    pub(crate) fn lights_at_p(&mut self) -> Lights {
+        // P is a register when the shader names it (and may change it),
+        // else the grid's own points, which stay as they are.
+        match self.shader.global("P") {
+            Some(r) => {
+                let ru = r as usize;
+                if let Some((Some(key), res)) = &self.light_cache {
+                    if self.frame.w[ru] == self.n && key.as_slice() == self.frame.f[ru].as_slice() {
+                        return res.clone();
+                    }
+                }
+                let p = self.frame.read(r);
+                self.lights_for(&p, false)
+            }
+            None => {
+                let g = self.g;
+                match g.var("P") {
+                    Some(p) => self.lights_for(p, true),
+                    None => self.lights_for(&vec![0.0; 3 * self.n], false),
+                }
             }
         }
-        let p = match self.shader.global("P") {
-            Some(r) => self.frame.read(r),
-            None => self.g.var("P").map(|v| v.to_vec()).unwrap_or_else(|| vec![0.0; 3 * self.n]),
-        };
-        self.lights_for(&p)
     }
 
     fn category_ok(&self, light: &Instance, cat: &str) -> bool {
@@ -886,7 +995,7 @@ impl<'a> Ctx<'a> {
 
     fn exec_illuminance(&mut self, category: Option<Reg>, p: Reg, axis: Option<Reg>, angle: Option<Reg>, body: &[Node]) {
         let pv = self.frame.read(p);
-        let lights = self.lights_for(&pv);
+        let lights = self.lights_for(&pv, false);
         let n = self.n;
         let cat = category.map(|c| self.frame.s[c as usize][0].clone());
         let axis_v = axis.map(|a| self.frame.read(a));

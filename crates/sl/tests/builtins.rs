@@ -219,6 +219,56 @@ fn matte_and_plastic_match_closed_forms() {
 }
 
 #[test]
+fn plastic_over_a_grid_matches_the_closed_form_at_every_point() {
+    // 61 points whose normals turn through 240 degrees about x, under a
+    // distant light and an ambient one: lit, grazing and unlit points.
+    let n = 61;
+    let mut g = row(n);
+    let normals: Vec<glam::Vec3> = (0..n)
+        .map(|i| {
+            let a = (-120.0 + 240.0 * i as f32 / (n - 1) as f32).to_radians();
+            glam::Vec3::new(0.0, a.sin(), -a.cos())
+        })
+        .collect();
+    let mut planes = vec![0.0; 3 * n];
+    for (i, v) in normals.iter().enumerate() {
+        planes[i] = v.x;
+        planes[n + i] = v.y;
+        planes[2 * n + i] = v.z;
+    }
+    g.set_var("N", planes.clone());
+    g.set_var("Ng", planes);
+    let dir = glam::Vec3::new(0.3, -0.5, 1.0);
+    let sun = light("distantlight", &[("intensity", Value::Floats(vec![1.5])), ("to", Value::Floats(dir.to_array().to_vec()))]);
+    let amb = light("ambientlight", &[("intensity", Value::Floats(vec![0.2]))]);
+    assert!(sun.point_independent() && amb.point_independent());
+    let bulb = light("pointlight", &[]);
+    assert!(!bulb.point_independent(), "a point light depends on the surface point");
+    let plastic = sl::stdlib::source("plastic").expect("shipped");
+    let roughness = 0.15f32;
+    let ci = shade(plastic, &[("roughness", Value::Floats(vec![roughness]))], &g, &[sun, amb], "Ci");
+    let l = -dir.normalize();
+    let mut lit = 0;
+    for (i, nrm) in normals.iter().enumerate() {
+        let p = glam::Vec3::new(i as f32 / n as f32, 0.0, 1.0);
+        let v = -p.normalize();
+        // faceforward(N, I): N already faces against I where N.I < 0.
+        let nf = if nrm.dot(p) < 0.0 { *nrm } else { -*nrm };
+        let cosl = nf.dot(l);
+        let (diff, spec) = if cosl > 0.0 {
+            lit += 1;
+            let h = (l + v).normalize();
+            (cosl, nf.dot(h).max(0.0).powf(1.0 / roughness))
+        } else {
+            (0.0, 0.0)
+        };
+        let expect = 0.2 + 0.5 * 1.5 * diff + 0.5 * 1.5 * spec;
+        near(ci[i], expect, 2e-5 * expect.max(1.0));
+    }
+    assert!(lit > 10 && lit < n, "{lit} of {n} points lit");
+}
+
+#[test]
 fn spotlight_cone_and_categories() {
     let g = row(4);
     // Spot at the origin looking down +z; points at x = 0, .25, .5, .75, z = 1.
