@@ -154,4 +154,42 @@ impl Grid {
             user: Vec::new(),
         }
     }
+
+    /// A grid of `copies` vertices in one row, each holding vertex `k`'s
+    /// values (uniform variables as they are).
+    pub fn vertex(&self, k: usize, copies: usize) -> Grid {
+        let one = |v: &V3s| V3s { x: vec![v.x[k]; copies], y: vec![v.y[k]; copies], z: vec![v.z[k]; copies] };
+        let n = self.len();
+        Grid {
+            nu: copies,
+            nv: 1,
+            p: one(&self.p),
+            dpdu: one(&self.dpdu),
+            dpdv: one(&self.dpdv),
+            n: one(&self.n),
+            ng: one(&self.ng),
+            u: vec![self.u[k]; copies],
+            v: vec![self.v[k]; copies],
+            s: vec![self.s[k]; copies],
+            t: vec![self.t[k]; copies],
+            du: self.du,
+            dv: self.dv,
+            cs: one(&self.cs),
+            os: one(&self.os),
+            has_n: self.has_n,
+            point_radius: self.point_radius.as_ref().map(|r| vec![r[k]; copies]),
+            user: self
+                .user
+                .iter()
+                .map(|var| GridVar {
+                    data: if var.uniform {
+                        var.data.clone()
+                    } else {
+                        (0..var.size).flat_map(|c| std::iter::repeat_n(var.data[c * n + k], copies)).collect()
+                    },
+                    ..var.clone()
+                })
+                .collect(),
+        }
+    }
 }

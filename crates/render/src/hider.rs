@@ -530,6 +530,19 @@ const PIXEL_FLUSH_AT: usize = 64;
 
 const MAX_SPLIT_DEPTH: u32 = 28;
 
+/// Spheres up to this radius in pixels (times the square root of their
+/// ShadingRate) are drawn as disks (see [`BucketState::tiny_sphere`]).
+const DISK_RADIUS: f32 = 2.0;
+
+/// Primitives whose raster bound is at most this many pixels across are
+/// diced by their curvature too ([`MAX_TURN`]).
+const SMALL_PRIMITIVE: f32 = 16.0;
+
+/// The most a surface's normal turns across one micropolygon when dicing
+/// by size alone would allow more (radians; 24 facets around a circle
+/// keep 98.9% of its area).
+const MAX_TURN: f32 = std::f32::consts::PI / 12.0;
+
 /// Raster-space bound and depth range of a camera-space box; `None` if the
 /// box lies wholly outside the clipping range, `Some(None)` if it crosses
 /// the eye plane (no finite raster bound).
@@ -609,6 +622,10 @@ impl<'a> BucketState<'a> {
                         continue;
                     }
                 }
+                self.shade_and_sample(prim, grid);
+                continue;
+            }
+            if let Some(grid) = self.tiny_sphere(&shape, &piece, prim, &defaults) {
                 self.shade_and_sample(prim, grid);
                 continue;
             }
@@ -767,34 +784,108 @@ impl<'a> BucketState<'a> {
         queue.push(Reverse(Work { zmin, seq: *seq, prim: id, shape, piece, depth, rect }));
     }
 
+    /// A whole sphere of at most [`DISK_RADIUS`] pixels' radius (times
+    /// the square root of its ShadingRate) as a one-point grid: a disk
+    /// facing the camera, of the sphere's exact outline (two, front and
+    /// back, when it is two-sided: seen through, it is two layers), shaded
+    /// once each with the values of the sphere's middle. Diced, such a
+    /// sphere is a handful of flat facets that cover much less than its
+    /// disk (the seed's stars are spheres of about one pixel); and at
+    /// ShadingRate 1 a few pixels' sphere is shaded a few times at most.
+    fn tiny_sphere(&self, shape: &Shape, piece: &Piece, prim: &PrimInstance, defaults: &DiceDefaults) -> Option<Grid> {
+        let Shape::Sphere(sphere) = shape else { return None };
+        let whole = *piece == Piece::WHOLE
+            && sphere.thetamax >= std::f32::consts::TAU
+            && sphere.phimin <= -std::f32::consts::FRAC_PI_2
+            && sphere.phimax >= std::f32::consts::FRAC_PI_2;
+        if !whole {
+            return None;
+        }
+        let m = prim.camera_from_object;
+        let m3 = Mat3::from_mat4(m);
+        // Only where the transform keeps it a sphere (a uniform scale).
+        let cols = [m3.x_axis.length(), m3.y_axis.length(), m3.z_axis.length()];
+        if (cols[0] - cols[1]).abs() > 1e-3 * cols[0] || (cols[0] - cols[2]).abs() > 1e-3 * cols[0] {
+            return None;
+        }
+        let centre = m.transform_point3(Vec3::ZERO);
+        let radius = sphere.radius.abs() * cols[0];
+        if centre.z - radius <= self.camera.near.max(1e-6) {
+            return None;
+        }
+        let pixels = radius * self.camera.pixels_per_unit(centre.z);
+        if pixels > DISK_RADIUS * prim.attrs.shading_rate.max(1e-4).sqrt() {
+            return None;
+        }
+        // Its near and (seen through, if two-sided) far sides, as disks of
+        // its radius with its outward normals there.
+        let layers = if prim.attrs.sides == 1 { 1 } else { 2 };
+        let grid = dice(shape.surface(), piece, 3, 3, defaults);
+        let mut g = grid.vertex(4, layers);
+        let facing = (m3.transpose() * Vec3::NEG_Z).normalize_or(Vec3::NEG_Z);
+        let (t1, t2) = (facing.any_orthonormal_vector(), facing.cross(facing.any_orthonormal_vector()));
+        let r = sphere.radius.abs();
+        for (k, side) in [1.0f32, -1.0].into_iter().take(layers).enumerate() {
+            g.p.set(k, facing * (side * r));
+            g.n.set(k, facing * side);
+            g.ng.set(k, facing * side);
+            g.dpdu.set(k, t1 * (2.0 * r));
+            g.dpdv.set(k, t2 * (2.0 * r));
+        }
+        g.has_n = true;
+        g.point_radius = Some(vec![r; layers]);
+        Some(g)
+    }
+
     /// Vertices along u and v for a grid of micropolygons of about
     /// ShadingRate pixels, and which way to split if that is too many.
+    ///
+    /// On a small primitive ([`SMALL_PRIMITIVE`]), also at least one
+    /// micropolygon per [`MAX_TURN`] of the surface's normal: a curved
+    /// surface that is small on screen would otherwise be
+    /// diced into a few flat facets whose outline cuts into its own (a
+    /// sphere of one pixel's radius, the seed's stars, diced by size alone
+    /// into four facets around, covers 63% of its disk).
     fn dice_rate(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance) -> (usize, usize, bool) {
         const K: usize = 5;
         let mut pts = [Vec3::ZERO; K * K];
+        let mut nrm = [Vec3::ZERO; K * K];
         for j in 0..K {
             for i in 0..K {
                 let u = piece.u0 + (piece.u1 - piece.u0) * i as f32 / (K - 1) as f32;
                 let v = piece.v0 + (piece.v1 - piece.v0) * j as f32 / (K - 1) as f32;
-                let pc = prim.camera_from_object.transform_point3(surf.eval(u, v).p);
+                let sp = surf.eval(u, v);
+                let pc = prim.camera_from_object.transform_point3(sp.p);
                 pts[j * K + i] = self.camera.raster(pc.with_z(pc.z.max(self.camera.near.max(1e-6))));
+                nrm[j * K + i] = sp.dpdu.cross(sp.dpdv).normalize_or_zero();
             }
         }
-        let mut lu: f32 = 0.0;
-        let mut lv: f32 = 0.0;
+        let turn = |a: Vec3, b: Vec3| if a == Vec3::ZERO || b == Vec3::ZERO { 0.0 } else { a.dot(b).clamp(-1.0, 1.0).acos() };
+        let (mut lu, mut lv, mut tu, mut tv) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
         for j in 0..K {
-            let mut a = 0.0;
-            let mut b = 0.0;
+            let (mut a, mut b, mut ta, mut tb) = (0.0, 0.0, 0.0, 0.0);
             for i in 0..K - 1 {
                 a += (pts[j * K + i + 1] - pts[j * K + i]).truncate().length();
                 b += (pts[(i + 1) * K + j] - pts[i * K + j]).truncate().length();
+                ta += turn(nrm[j * K + i + 1], nrm[j * K + i]);
+                tb += turn(nrm[(i + 1) * K + j], nrm[i * K + j]);
             }
             lu = lu.max(a);
             lv = lv.max(b);
+            tu = tu.max(ta);
+            tv = tv.max(tb);
         }
         let step = prim.attrs.shading_rate.max(1e-4).sqrt();
-        let nu = ((lu / step).ceil() as usize).clamp(1, 1 << 20) + 1;
-        let nv = ((lv / step).ceil() as usize).clamp(1, 1 << 20) + 1;
+        // Only small primitives need it: on a large one the facets that size
+        // gives are flat to a small fraction of the whole (a sphere of ten
+        // pixels' radius keeps 99.9% of its disk).
+        let small = match raster_bound(self.camera, &prim.camera_bound()) {
+            Some(Some((r, _, _))) => (r.x1 - r.x0).max(r.y1 - r.y0) <= SMALL_PRIMITIVE,
+            _ => false,
+        };
+        let (tu, tv) = if small { (tu / MAX_TURN, tv / MAX_TURN) } else { (0.0, 0.0) };
+        let nu = ((lu / step).max(tu).ceil() as usize).clamp(1, 1 << 20) + 1;
+        let nv = ((lv / step).max(tv).ceil() as usize).clamp(1, 1 << 20) + 1;
         (nu, nv, lu >= lv)
     }
 
@@ -825,9 +916,12 @@ impl<'a> BucketState<'a> {
         if let Some(r) = grid.point_radius.as_mut() {
             r.iter_mut().for_each(|x| *x *= scale);
             for k in 0..grid.len() {
+                // Disks face the eye; those standing for a sphere's sides
+                // (`has_n`) keep the sphere's normals, moved to camera space.
                 let toward_eye = -grid.p.get(k).normalize_or_zero();
-                grid.n.set(k, toward_eye);
-                grid.ng.set(k, toward_eye);
+                let n = if grid.has_n { (nm * grid.n.get(k)).normalize_or_zero() } else { toward_eye };
+                grid.n.set(k, n);
+                grid.ng.set(k, n);
             }
         }
         if prim.attrs.sides == 1 && !is_points {

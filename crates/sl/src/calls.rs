@@ -350,9 +350,23 @@ pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
         Bi::CalculateNormal => {
             let (pu, pv) = grad(ctx, a[0]);
             let flip = ctx.g.uniform("__flipnormal").is_some_and(|v| v.first().is_some_and(|&x| x != 0.0));
+            // Where P has no derivatives (a point of a Points grid, or a
+            // disk standing for a tiny sphere: no neighbours) the surface's
+            // own N is the normal.
+            let own = ctx.shader.global("N").map(|r| r as usize);
             for i in 0..dw {
                 let nn = pu[i].cross(pv[i]);
-                set_v3(&mut d, dw, i, if flip { -nn } else { nn });
+                let nn = if flip { -nn } else { nn };
+                let nn = match own {
+                    Some(r) if nn == Vec3::ZERO => v3(ctx, r, i),
+                    _ if nn == Vec3::ZERO => ctx.g.var("N").map_or(nn, |v| {
+                        let m = v.len() / 3;
+                        let k = i.min(m.saturating_sub(1));
+                        Vec3::new(v[k], v[m + k], v[2 * m + k])
+                    }),
+                    _ => nn,
+                };
+                set_v3(&mut d, dw, i, nn);
             }
         }
         Bi::Depth => {

@@ -219,6 +219,21 @@ fn matte_and_plastic_match_closed_forms() {
 }
 
 #[test]
+fn calculatenormal_without_neighbours_is_the_surface_normal() {
+    // A lone point (a Points grid, a disk standing for a tiny sphere) has no
+    // derivatives of P: calculatenormal gives its N, not a zero vector.
+    let mut g = row(1);
+    g.connected = false;
+    let src = "surface t() { Ci = color(calculatenormal(P)); }";
+    let ci = shade(src, &[], &g, &[], "Ci");
+    assert_eq!(ci, vec![0.0, 0.0, -1.0]);
+    // A one-row grid has no neighbours along v (Dv(P) is zero): N stands
+    // in there too (the z plane of the result).
+    let ci = shade(src, &[], &row(3), &[], "Ci");
+    assert_eq!(&ci[6..9], &[-1.0, -1.0, -1.0]);
+}
+
+#[test]
 fn plastic_over_a_grid_matches_the_closed_form_at_every_point() {
     // 61 points whose normals turn through 240 degrees about x, under a
     // distant light and an ambient one: lit, grazing and unlit points.

@@ -155,6 +155,32 @@ fn both_sides_of_a_transparent_sphere_composite() {
 }
 
 #[test]
+fn small_spheres_cover_their_disks() {
+    // Spheres of 0.7 to 6 pixels' radius (the seed's stars are about one):
+    // diced by size alone they would be a few flat facets covering as
+    // little as 63% of their disk. 49 of each at scattered sub-pixel
+    // offsets; their summed coverage is 49 pi r^2, opaque, and a sphere
+    // of opacity o seen through is two layers: 1 - (1 - o)^2.
+    for (r_px, o) in [(0.7f32, 1.0f32), (1.0, 1.0), (2.0, 0.5), (3.0, 1.0), (6.0, 1.0)] {
+        let mut rib = format!("{HEADER}WorldBegin\nSurface \"constant\"\nOpacity {o} {o} {o}\n");
+        rib = rib.replace("PixelSamples 4 4", "PixelSamples 8 8");
+        for k in 0..49 {
+            let (x, y) = (-0.84 + 0.28 * (k % 7) as f32 + 0.000_37 * k as f32, -0.84 + 0.28 * (k / 7) as f32 + 0.000_61 * k as f32);
+            let r = r_px / 100.0;
+            rib.push_str(&format!("AttributeBegin\nTranslate {x} {y} 5\nSphere {r} {} {r} 360\nAttributeEnd\n", -r));
+        }
+        rib.push_str("WorldEnd\n");
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let f = &c.frames[0];
+        let got = mean(f, 3) * (200.0 * 200.0);
+        let layers = 1.0 - (1.0 - f64::from(o)).powi(2);
+        let expected = 49.0 * std::f64::consts::PI * f64::from(r_px * r_px) * layers;
+        assert!((got - expected).abs() / expected < 0.015, "radius {r_px} px, opacity {o}: coverage {got:.2} vs {expected:.2}");
+    }
+}
+
+#[test]
 fn layers_behind_an_opaque_enough_stack_are_culled() {
     // Faint layers (0.98 transmission each) in front of a red disk: the
     // stack is opaque to `othreshold` (0.996) after 274 layers, so each
