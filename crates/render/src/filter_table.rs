@@ -21,6 +21,10 @@ pub struct FilterTable {
     w: Vec<f32>,
     /// Box filters are exact without a table.
     constant: bool,
+    /// For a separable filter (the lattice is the outer product of its
+    /// middle row and column to 1e-6 of the peak): the row scaled by the
+    /// centre's inverse, and the column; a weight is then two 1-D lookups.
+    rows: Option<(Vec<f32>, Vec<f32>)>,
 }
 
 impl FilterTable {
@@ -38,7 +42,14 @@ impl FilterTable {
             }
         }
         let constant = filter.kind() == crate::filter::FilterKind::Box;
-        FilterTable { hx, hy, nx, ny, w, constant }
+        let centre = filter.weight(0.0, 0.0);
+        let row: Vec<f32> = (0..nx).map(|i| filter.weight(-hx + xwidth * i as f32 / (nx - 1) as f32, 0.0)).collect();
+        let col: Vec<f32> = (0..ny).map(|j| filter.weight(0.0, -hy + ywidth * j as f32 / (ny - 1) as f32)).collect();
+        let peak = w.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+        let separable = centre.abs() > 1e-3 * peak
+            && (0..ny).all(|j| (0..nx).all(|i| (w[j * nx + i] - row[i] * col[j] / centre).abs() <= 1e-6 * peak));
+        let rows = separable.then(|| (row.iter().map(|x| x / centre).collect(), col));
+        FilterTable { hx, hy, nx, ny, w, constant, rows }
     }
 
     /// The weight at offset (dx, dy) pixels from the pixel centre.
@@ -54,6 +65,11 @@ impl FilterTable {
         let fy = (dy + self.hy) / (2.0 * self.hy) * (self.ny - 1) as f32;
         let (ix, iy) = ((fx as usize).min(self.nx - 2), (fy as usize).min(self.ny - 2));
         let (tx, ty) = (fx - ix as f32, fy - iy as f32);
+        if let Some((row, col)) = &self.rows {
+            let a = row[ix] + (row[ix + 1] - row[ix]) * tx;
+            let b = col[iy] + (col[iy + 1] - col[iy]) * ty;
+            return a * b;
+        }
         let r0 = iy * self.nx + ix;
         let r1 = r0 + self.nx;
         let a = self.w[r0] + (self.w[r0 + 1] - self.w[r0]) * tx;
@@ -65,6 +81,14 @@ impl FilterTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn separable_filters_are_found_and_radial_ones_are_not() {
+        for (name, w, separable) in [("gaussian", 2.0, true), ("box", 1.0, true), ("catmull-rom", 4.0, false), ("disk", 2.0, false), ("blackman-harris", 4.0, false)] {
+            let f = PixelFilter::from_name(name, w, w).expect("known filter");
+            assert_eq!(FilterTable::new(&f, w, w).rows.is_some(), separable, "{name}");
+        }
+    }
 
     #[test]
     fn table_matches_the_filter() {

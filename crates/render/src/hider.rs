@@ -326,6 +326,35 @@ fn depth_key(z: f32) -> u32 {
     }
 }
 
+/// `x.floor() as i64` without a libm call (baseline x86-64 has no SSE4.1
+/// `roundss`): the hot loops take pixel ranges of every micropolygon.
+/// Saturates like `as` for values out of range; NaN gives 0.
+#[inline(always)]
+fn ifloor(x: f32) -> i64 {
+    let i = x as i64;
+    i.saturating_sub(i64::from((i as f32) > x))
+}
+
+/// `x.ceil() as i64`, the same way.
+#[inline(always)]
+fn iceil(x: f32) -> i64 {
+    let i = x as i64;
+    i.saturating_add(i64::from((i as f32) < x))
+}
+
+#[cfg(test)]
+mod floor_tests {
+    use super::{iceil, ifloor};
+
+    #[test]
+    fn integer_floor_and_ceil_match_the_float_ones() {
+        for x in [-3.5f32, -3.0, -0.25, -0.0, 0.0, 0.25, 2.0, 2.75, 1e9, -1e9, f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
+            assert_eq!(ifloor(x), x.floor() as i64, "floor {x}");
+            assert_eq!(iceil(x), x.ceil() as i64, "ceil {x}");
+        }
+    }
+}
+
 /// Deterministic jitter in [0, 1) from integer coordinates.
 #[inline]
 fn hash01(x: u32, y: u32, s: u32, axis: u32) -> f32 {
@@ -569,10 +598,10 @@ impl<'a> BucketState<'a> {
     /// sample there is still open).
     fn max_opaque_z(&self, r: &Rect) -> f32 {
         let s = &self.samples;
-        let px0 = (r.x0.floor() as i64).max(s.x0);
-        let px1 = (r.x1.ceil() as i64).min(s.x0 + s.w as i64);
-        let py0 = (r.y0.floor() as i64).max(s.y0);
-        let py1 = (r.y1.ceil() as i64).min(s.y0 + s.h as i64);
+        let px0 = ifloor(r.x0).max(s.x0);
+        let px1 = iceil(r.x1).min(s.x0 + s.w as i64);
+        let py0 = ifloor(r.y0).max(s.y0);
+        let py1 = iceil(r.y1).min(s.y0 + s.h as i64);
         let mut m = f32::NEG_INFINITY;
         for py in py0..py1 {
             let row = (py - s.y0) as usize * s.w;
@@ -1146,10 +1175,10 @@ impl<'a> BucketState<'a> {
         let mp = |i: usize, j: usize| winding[j * (nu - 1) + i];
         let mut mark = |a: Vec3, b: Vec3| {
             const PAD: f32 = 0.05;
-            let px0 = ((a.x.min(b.x) - PAD).floor() as i64).max(sx0);
-            let px1 = ((a.x.max(b.x) + PAD).floor() as i64 + 1).min(sx1);
-            let py0 = ((a.y.min(b.y) - PAD).floor() as i64).max(sy0);
-            let py1 = ((a.y.max(b.y) + PAD).floor() as i64 + 1).min(sy1);
+            let px0 = ifloor(a.x.min(b.x) - PAD).max(sx0);
+            let px1 = (ifloor(a.x.max(b.x) + PAD) + 1).min(sx1);
+            let py0 = ifloor(a.y.min(b.y) - PAD).max(sy0);
+            let py1 = (ifloor(a.y.max(b.y) + PAD) + 1).min(sy1);
             for py in py0..py1 {
                 let row = (py - sy0) as usize * w;
                 for px in px0..px1 {
@@ -1228,10 +1257,10 @@ impl<'a> BucketState<'a> {
                 let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
                 let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
                 let y1 = q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
-                let px0 = ((x0 - 0.01).floor() as i64).max(sx0);
-                let px1 = ((x1 + 0.01).floor() as i64 + 1).min(sx1);
-                let py0 = ((y0 - 0.01).floor() as i64).max(sy0);
-                let py1 = ((y1 + 0.01).floor() as i64 + 1).min(sy1);
+                let px0 = ifloor(x0 - 0.01).max(sx0);
+                let px1 = (ifloor(x1 + 0.01) + 1).min(sx1);
+                let py0 = ifloor(y0 - 0.01).max(sy0);
+                let py1 = (ifloor(y1 + 0.01) + 1).min(sy1);
                 if px0 >= px1 || py0 >= py1 {
                     continue;
                 }
@@ -1358,10 +1387,10 @@ impl<'a> BucketState<'a> {
             }
             let c = self.camera.raster(p);
             let r = radius * self.camera.pixels_per_unit(p.z);
-            let px0 = ((c.x - r).floor() as i64).max(sx0);
-            let px1 = ((c.x + r).floor() as i64 + 1).min(sx1);
-            let py0 = ((c.y - r).floor() as i64).max(sy0);
-            let py1 = ((c.y + r).floor() as i64 + 1).min(sy1);
+            let px0 = ifloor(c.x - r).max(sx0);
+            let px1 = (ifloor(c.x + r) + 1).min(sx1);
+            let py0 = ifloor(c.y - r).max(sy0);
+            let py1 = (ifloor(c.y + r) + 1).min(sy1);
             let (col, opa) = (sh.ci.get(k), sh.oi.get(k));
             for py in py0..py1 {
                 for px in px0..px1 {
