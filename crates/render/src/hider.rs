@@ -848,16 +848,24 @@ impl<'a> BucketState<'a> {
         }
         // Its near and (seen through, if two-sided) far sides, as disks of
         // its radius with its outward normals there.
-        let layers = if prim.attrs.sides == 1 { 1 } else { 2 };
+        // A one-sided sphere shows the side whose normal faces the eye: the
+        // near one, or the far one if it is inside out (negative radius).
+        let outward = if sphere.radius < 0.0 { -1.0 } else { 1.0 };
+        let sides: &[f32] = match (prim.attrs.sides == 1, outward > 0.0) {
+            (false, _) => &[1.0, -1.0],
+            (true, true) => &[1.0],
+            (true, false) => &[-1.0],
+        };
+        let layers = sides.len();
         let grid = dice(shape.surface(), piece, 3, 3, defaults);
         let mut g = grid.vertex(4, layers);
         let facing = (m3.transpose() * Vec3::NEG_Z).normalize_or(Vec3::NEG_Z);
         let (t1, t2) = (facing.any_orthonormal_vector(), facing.cross(facing.any_orthonormal_vector()));
         let r = sphere.radius.abs();
-        for (k, side) in [1.0f32, -1.0].into_iter().take(layers).enumerate() {
+        for (k, &side) in sides.iter().enumerate() {
             g.p.set(k, facing * (side * r));
-            g.n.set(k, facing * side);
-            g.ng.set(k, facing * side);
+            g.n.set(k, facing * (side * outward));
+            g.ng.set(k, facing * (side * outward));
             g.dpdu.set(k, t1 * (2.0 * r));
             g.dpdv.set(k, t2 * (2.0 * r));
         }

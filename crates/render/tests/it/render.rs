@@ -178,6 +178,20 @@ fn small_spheres_cover_their_disks() {
         let expected = 49.0 * std::f64::consts::PI * f64::from(r_px * r_px) * layers;
         assert!((got - expected).abs() / expected < 0.015, "radius {r_px} px, opacity {o}: coverage {got:.2} vs {expected:.2}");
     }
+    // One-sided, right way out or inside out, a sphere is one layer.
+    for radius in [0.01f32, -0.01] {
+        let mut rib = format!("{HEADER}WorldBegin\nSides 1\nSurface \"constant\"\nOpacity 0.5 0.5 0.5\n").replace("PixelSamples 4 4", "PixelSamples 8 8");
+        for k in 0..49 {
+            let (x, y) = (-0.84 + 0.28 * (k % 7) as f32 + 0.000_37 * k as f32, -0.84 + 0.28 * (k / 7) as f32 + 0.000_61 * k as f32);
+            rib.push_str(&format!("AttributeBegin\nTranslate {x} {y} 5\nSphere {radius} -0.01 0.01 360\nAttributeEnd\n"));
+        }
+        rib.push_str("WorldEnd\n");
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let got = mean(&c.frames[0], 3) * (200.0 * 200.0);
+        let expected = 49.0 * std::f64::consts::PI * 0.5;
+        assert!((got - expected).abs() / expected < 0.015, "one-sided, radius {radius}: coverage {got:.2} vs {expected:.2}");
+    }
 }
 
 #[test]
