@@ -1234,18 +1234,21 @@ impl<'a> BucketState<'a> {
             let ids = corners(i, j);
             !ids.iter().any(|&k| behind[k]) && (two_sided || ng_facing(grid, &ids))
         };
-        let winding: Vec<i8> = (0..nv - 1)
+        let shapes: Vec<Option<MpShape>> = (0..nv - 1)
             .flat_map(|j| (0..nu - 1).map(move |i| (i, j)))
-            .map(|(i, j)| {
-                if ns > 64 || !sampled(i, j) {
-                    return 0;
+            .map(|(i, j)| sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))))
+            .collect();
+        let winding: Vec<i8> = shapes
+            .iter()
+            .map(|shape| match shape {
+                Some(sh) if ns <= 64 && sh.kind != MpKind::Irregular => {
+                    if sh.front {
+                        1
+                    } else {
+                        -1
+                    }
                 }
-                let shape = MpShape::new(&corners(i, j).map(|k| raster[k]));
-                match shape.kind {
-                    MpKind::Irregular => 0,
-                    _ if shape.front => 1,
-                    _ => -1,
-                }
+                _ => 0,
             })
             .collect();
         self.mark_outline(grid, raster, &winding);
@@ -1256,7 +1259,8 @@ impl<'a> BucketState<'a> {
         let mut mpolys = 0u64;
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
-                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) || !sampled(i, j) {
+                let Some(shape) = &shapes[j * (nu - 1) + i] else { continue };
+                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) {
                     continue;
                 }
                 let ids = corners(i, j);
@@ -1278,7 +1282,6 @@ impl<'a> BucketState<'a> {
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
-                let shape = MpShape::new(&q);
                 let zr = (q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min), q.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max));
                 let front = shape.front;
                 // Convex quads, and quads with two corners in one (at a
