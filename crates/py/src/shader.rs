@@ -154,31 +154,29 @@ fn shade_points<'py>(
     let ci = ci_w.as_slice_mut().map_err(not_contiguous)?;
     let oi = oi_w.as_slice_mut().map_err(not_contiguous)?;
     let run_all = |ci: &mut [f32], oi: &mut [f32]| {
-        ci.par_chunks_mut(3 * grid).zip(oi.par_chunks_mut(3 * grid)).enumerate().for_each(|(k, (co, oo))| {
+        // Each worker keeps its globals' buffers from chunk to chunk.
+        let init = || sl::Globals { connected: true, ..Default::default() };
+        ci.par_chunks_mut(3 * grid).zip(oi.par_chunks_mut(3 * grid)).enumerate().for_each_init(init, |g, (k, (co, oo))| {
             let a = k * grid;
             let m = co.len() / 3;
-            let mut g = sl::Globals { nu: m, nv: 1, connected: true, seed: a as u64, ..Default::default() };
+            (g.nu, g.nv, g.seed) = (m, 1, a as u64);
             for (name, data, comps) in &rows {
-                let mut q = vec![0.0; m * comps];
-                for i in 0..m {
-                    for c in 0..*comps {
-                        q[c * m + i] = data[(a + i) * comps + c];
+                let q = match g.vars.iter().position(|v| v.0 == *name) {
+                    Some(i) => &mut g.vars[i].1,
+                    None => {
+                        g.vars.push((name, Vec::new()));
+                        &mut g.vars.last_mut().expect("just pushed").1
                     }
-                }
-                g.set_var(name, q);
+                };
+                q.resize(m * comps, 0.0);
+                planes_from_rows(q, &data[a * comps..(a + m) * comps], *comps);
             }
             g.set_uniform("du", vec![1.0 / m.max(2) as f32]);
             g.set_uniform("dv", vec![0.0]);
             let env = sl::Env { services: &sl::NoServices, lights: &light_insts, peers: &[] };
-            let out = sl::run(&inst, &g, &env);
-            let c = out.global(&inst.shader, "Ci").unwrap_or_else(|| vec![0.0; 3 * m]);
-            let o = out.global(&inst.shader, "Oi").unwrap_or_else(|| vec![1.0; 3 * m]);
-            for i in 0..m {
-                for q in 0..3 {
-                    co[i * 3 + q] = c[q * m + i];
-                    oo[i * 3 + q] = o[q * m + i];
-                }
-            }
+            let out = sl::run(&inst, g, &env);
+            rows_from_planes(co, out.global_planes(&inst.shader, "Ci"), 0.0);
+            rows_from_planes(oo, out.global_planes(&inst.shader, "Oi"), 1.0);
         });
     };
     py.detach(|| {
@@ -196,6 +194,50 @@ fn shade_points<'py>(
     d.set_item("Ci", ci_arr)?;
     d.set_item("Oi", oi_arr)?;
     Ok(d)
+}
+
+/// Planes (x x x ... y y y ... z z z ...) from rows of `comps` floats
+/// (x y z x y z ...); `planes` holds as many floats as `rows`.
+fn planes_from_rows(planes: &mut [f32], rows: &[f32], comps: usize) {
+    let m = planes.len() / comps.max(1);
+    match comps {
+        1 => planes.copy_from_slice(rows),
+        3 => {
+            let (x, rest) = planes.split_at_mut(m);
+            let (y, z) = rest.split_at_mut(m);
+            for (((r, x), y), z) in rows.chunks_exact(3).zip(x).zip(y).zip(z) {
+                (*x, *y, *z) = (r[0], r[1], r[2]);
+            }
+        }
+        _ => {
+            for (i, r) in rows.chunks_exact(comps).enumerate() {
+                for (c, &v) in r.iter().enumerate() {
+                    planes[c * m + i] = v;
+                }
+            }
+        }
+    }
+}
+
+/// Rows of 3 floats from a run's 3 planes (`(planes, width)`; width 1: a
+/// uniform value for every row), or `fill` where the shader has no value.
+fn rows_from_planes(rows: &mut [f32], planes: Option<(&[f32], usize)>, fill: f32) {
+    let m = rows.len() / 3;
+    match planes {
+        Some((p, w)) if w == m && p.len() == 3 * m => {
+            let (x, rest) = p.split_at(m);
+            let (y, z) = rest.split_at(m);
+            for (((r, &x), &y), &z) in rows.chunks_exact_mut(3).zip(x).zip(y).zip(z) {
+                r.copy_from_slice(&[x, y, z]);
+            }
+        }
+        Some((p, 1)) if p.len() == 3 => {
+            for r in rows.chunks_exact_mut(3) {
+                r.copy_from_slice(p);
+            }
+        }
+        _ => rows.fill(fill),
+    }
 }
 
 /// Converts an image (TIFF, PNG, EXR) to a mip-mapped texture file (a

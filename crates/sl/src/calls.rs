@@ -309,9 +309,21 @@ pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
             let (nv, iv) = (View::of(ctx, a[0]), View::of(ctx, a[1]));
             let rv = if a.len() > 2 { View::of(ctx, a[2]) } else { nv };
             let mut o = Out3::of(&mut d, dw);
-            for i in 0..dw {
-                let nn = nv.v(i);
-                o.set(i, if iv.v(i).dot(rv.v(i)) > 0.0 { -nn } else { nn });
+            match (nv.planes(dw), iv.planes(dw), rv.planes(dw)) {
+                (Some((nx, ny, nz)), Some((ix, iy, iz)), Some((rx, ry, rz))) => {
+                    // Branch-free over the planes (vectorizes): the sign
+                    // bit of -1 where I . Nref > 0 flips N's.
+                    for i in 0..dw {
+                        let flip = if ix[i] * rx[i] + iy[i] * ry[i] + iz[i] * rz[i] > 0.0 { -1.0f32 } else { 1.0 };
+                        (o.x[i], o.y[i], o.z[i]) = (flip * nx[i], flip * ny[i], flip * nz[i]);
+                    }
+                }
+                _ => {
+                    for i in 0..dw {
+                        let nn = nv.v(i);
+                        o.set(i, if iv.v(i).dot(rv.v(i)) > 0.0 { -nn } else { nn });
+                    }
+                }
             }
         }
         Bi::Reflect => {
@@ -539,8 +551,8 @@ pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
             let n = ctx.n;
             for l in lights.iter().filter(|l| l.ambient) {
                 for c in 0..3 {
-                    for i in 0..dw {
-                        d[c * dw + i] += l.cl[c * n + i];
+                    for (o, &x) in d[c * dw..(c + 1) * dw].iter_mut().zip(&l.cl[c * n..c * n + dw]) {
+                        *o += x;
                     }
                 }
             }

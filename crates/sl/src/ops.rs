@@ -111,11 +111,15 @@ pub(crate) fn pow_unit(x: f32, y: f32) -> f32 {
     let l = e as f32 + series * std::f32::consts::LOG2_E;
     // exp2 of y l = n + f, f in [-1/2, 1/2]: Taylor series of e^(f ln 2).
     let v = (y * l).clamp(-126.0, 127.0);
-    // Round to nearest by the 1.5 * 2^23 trick (no SSE4.1 `round` needed).
-    let n = (v + 12_582_912.0) - 12_582_912.0;
+    // Round to nearest by the 1.5 * 2^23 trick (no SSE4.1 `round` needed):
+    // the low mantissa bits of `r` hold n itself, read as an integer with
+    // no float-to-int conversion (whose saturation does not vectorize).
+    let r = v + 12_582_912.0;
+    let n = r - 12_582_912.0;
+    let ni = (r.to_bits() as i32).wrapping_sub(0x4b40_0000);
     let f = (v - n) * std::f32::consts::LN_2;
     let p = 1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0 + f * (1.0 / 5040.0)))))));
-    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
+    p * f32::from_bits((ni.wrapping_add(127) as u32) << 23)
 }
 
 /// Writes triples into the planes of a destination buffer.

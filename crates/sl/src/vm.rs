@@ -490,6 +490,13 @@ impl RunResult {
     pub fn global(&self, shader: &Compiled, name: &str) -> Option<Vec<f32>> {
         shader.global(name).map(|r| self.frame.read(r))
     }
+
+    /// A global's final planes without a copy: `comps` planes of `width`
+    /// floats each, where `width` is the grid's size or 1 for a value the
+    /// run left uniform.
+    pub fn global_planes(&self, shader: &Compiled, name: &str) -> Option<(&[f32], usize)> {
+        shader.global(name).map(|r| (self.frame.f[r as usize].as_slice(), self.frame.w[r as usize]))
+    }
 }
 
 /// Runs `inst` over `g`.
