@@ -399,6 +399,10 @@ def main() -> None:
         f"plastic: lichtspiel {n / t_ours / 1e6:7.1f} M/s   numpy {n / t_np / 1e6:6.1f} M/s   "
         f"ratio {t_np / t_ours:5.1f}x   max |diff| {err:.1e}"
     )
+    # The renderer's grids are at most 16 x 16 micropolygons (289 points):
+    # the same shading in batches of that size.
+    _, t_256 = timed(lambda: shaders.shade("plastic", g, lights=lights, threads=args.threads, grid=256))
+    print(f"plastic, grids of 256 points: {n / t_256 / 1e6:7.1f} M/s   ratio {t_np / t_256:5.1f}x")
 
     path = os.path.join(os.path.dirname(__file__), "out", "glow.sl")
     os.makedirs(os.path.dirname(path), exist_ok=True)
