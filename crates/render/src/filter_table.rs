@@ -66,9 +66,7 @@ impl FilterTable {
         let (ix, iy) = ((fx as usize).min(self.nx - 2), (fy as usize).min(self.ny - 2));
         let (tx, ty) = (fx - ix as f32, fy - iy as f32);
         if let Some((row, col)) = &self.rows {
-            let a = row[ix] + (row[ix + 1] - row[ix]) * tx;
-            let b = col[iy] + (col[iy + 1] - col[iy]) * ty;
-            return a * b;
+            return lerp_at(row, ix, tx) * lerp_at(col, iy, ty);
         }
         let r0 = iy * self.nx + ix;
         let r1 = r0 + self.nx;
@@ -76,6 +74,47 @@ impl FilterTable {
         let b = self.w[r1] + (self.w[r1 + 1] - self.w[r1]) * tx;
         a + (b - a) * ty
     }
+
+    /// Whether every weight is a product `x_factor(dx) * y_factor(dy)`
+    /// (box and Gaussian filters): then a sample's two factors, found once,
+    /// weigh it for every pixel it reaches.
+    pub fn is_separable(&self) -> bool {
+        self.constant || self.rows.is_some()
+    }
+
+    /// The x factor of a separable filter (0 outside the support); with
+    /// [`FilterTable::y_factor`], `weight(dx, dy)` is exactly their product.
+    #[inline]
+    pub fn x_factor(&self, dx: f32) -> f32 {
+        self.factor(dx, self.hx, self.nx, 0)
+    }
+
+    /// The y factor of a separable filter (0 outside the support).
+    #[inline]
+    pub fn y_factor(&self, dy: f32) -> f32 {
+        self.factor(dy, self.hy, self.ny, 1)
+    }
+
+    fn factor(&self, d: f32, h: f32, n: usize, axis: usize) -> f32 {
+        if d.abs() > h {
+            return 0.0;
+        }
+        match &self.rows {
+            _ if self.constant => 1.0,
+            Some(rc) => {
+                let f = (d + h) / (2.0 * h) * (n - 1) as f32;
+                let i = (f as usize).min(n - 2);
+                lerp_at(if axis == 0 { &rc.0 } else { &rc.1 }, i, f - i as f32)
+            }
+            None => 0.0,
+        }
+    }
+}
+
+/// `v[i] + (v[i + 1] - v[i]) t`.
+#[inline(always)]
+fn lerp_at(v: &[f32], i: usize, t: f32) -> f32 {
+    v[i] + (v[i + 1] - v[i]) * t
 }
 
 #[cfg(test)]
@@ -102,6 +141,26 @@ mod tests {
                 let err = (t.weight(dx, dy) - f.weight(dx, dy)).abs();
                 assert!(err <= 2e-3 * peak, "{name} at ({dx}, {dy}): {} vs {}", t.weight(dx, dy), f.weight(dx, dy));
             }
+        }
+    }
+
+    #[test]
+    fn separable_weights_are_exactly_the_products_of_their_factors() {
+        for (name, w, separable) in [("gaussian", 2.0, true), ("box", 1.0, true), ("gaussian", 3.0, true), ("catmull-rom", 4.0, false)] {
+            let f = PixelFilter::from_name(name, w, w).expect("known filter");
+            let t = FilterTable::new(&f, w, w);
+            assert_eq!(t.is_separable(), separable, "{name}");
+            if !separable {
+                continue;
+            }
+            // Offsets inside and outside the support, and on its edge.
+            for k in 0..1000 {
+                let dx = (k as f32 * 0.618_034).fract() * 1.4 * w - 0.7 * w;
+                let dy = (k as f32 * 0.414_214).fract() * 1.4 * w - 0.7 * w;
+                assert_eq!(t.weight(dx, dy).to_bits(), (t.x_factor(dx) * t.y_factor(dy)).to_bits(), "{name} ({dx}, {dy})");
+            }
+            assert_eq!(t.x_factor(0.5 * w) * t.y_factor(0.0), t.weight(0.5 * w, 0.0));
+            assert_eq!(t.x_factor(0.5 * w + 1e-3), 0.0);
         }
     }
 }

@@ -1917,6 +1917,10 @@ fn render_bucket(
     let mut zs = vec![f32::INFINITY; tw * th];
     let (hx, hy) = (settings.filter_xwidth * 0.5, settings.filter_ywidth * 0.5);
     let filter = settings.filter;
+    if filter.is_separable() {
+        filter_separable(s, &values, filter, (px0, px1, py0, py1), (mx, my), &mut rgba, &mut zs);
+        return (rgba, zs);
+    }
     for py in py0..py1 {
         for px in px0..px1 {
             let (cx, cy) = (px as f32 + 0.5, py as f32 + 0.5);
@@ -1958,4 +1962,76 @@ fn render_bucket(
         }
     }
     (rgba, zs)
+}
+
+/// The filter loop of [`render_bucket`] for a separable filter: each
+/// sample's x and y factors for the 2 mx + 1 columns and 2 my + 1 rows of
+/// pixels it can reach are found once, so a pixel's weights are products.
+/// The weights, the order of the sums and the result are those of the
+/// general loop, bit for bit.
+fn filter_separable(
+    s: &Samples,
+    values: &[SampleValue],
+    filter: &crate::filter_table::FilterTable,
+    (px0, px1, py0, py1): (usize, usize, usize, usize),
+    (mx, my): (i64, i64),
+    rgba: &mut [f32],
+    zs: &mut [f32],
+) {
+    let ns = s.ns;
+    let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
+    // wx[i * kx + (px - qx + mx)]: sample i (of pixel column qx) for the
+    // pixel column px; likewise wy.
+    let mut wx = vec![0.0f32; values.len() * kx];
+    let mut wy = vec![0.0f32; values.len() * ky];
+    for qy in s.y0..s.y0 + s.h as i64 {
+        for qx in s.x0..s.x0 + s.w as i64 {
+            let i0 = s.index(qx, qy, 0);
+            for i in i0..i0 + ns {
+                let (x, y) = s.at(i);
+                for d in 0..kx {
+                    wx[i * kx + d] = filter.x_factor(x - ((qx + d as i64 - mx) as f32 + 0.5));
+                }
+                for d in 0..ky {
+                    wy[i * ky + d] = filter.y_factor(y - ((qy + d as i64 - my) as f32 + 0.5));
+                }
+            }
+        }
+    }
+    let tw = px1 - px0;
+    for py in py0..py1 {
+        for px in px0..px1 {
+            let (px, py) = (px as i64, py as i64);
+            let mut acc = [0.0f32; 4];
+            let mut wsum = 0.0f32;
+            for qy in (py - my)..=(py + my) {
+                for qx in (px - mx)..=(px + mx) {
+                    if qx < s.x0 || qy < s.y0 || qx >= s.x0 + s.w as i64 || qy >= s.y0 + s.h as i64 {
+                        continue;
+                    }
+                    let (dx, dy) = ((px - qx + mx) as usize, (py - qy + my) as usize);
+                    let i0 = s.index(qx, qy, 0);
+                    for i in i0..i0 + ns {
+                        let w = wx[i * kx + dx] * wy[i * ky + dy];
+                        if w == 0.0 {
+                            continue;
+                        }
+                        let v = &values[i];
+                        acc[0] += w * v.c[0];
+                        acc[1] += w * v.c[1];
+                        acc[2] += w * v.c[2];
+                        acc[3] += w * v.a;
+                        wsum += w;
+                    }
+                }
+            }
+            let o = (py as usize - py0) * tw + (px as usize - px0);
+            if wsum != 0.0 {
+                for k in 0..4 {
+                    rgba[o * 4 + k] = acc[k] / wsum;
+                }
+            }
+            zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
+        }
+    }
 }
