@@ -401,7 +401,9 @@ def main() -> None:
     )
     # The renderer's grids are at most 16 x 16 micropolygons (289 points):
     # the same shading in batches of that size.
-    _, t_256 = timed(lambda: shaders.shade("plastic", g, lights=lights, threads=args.threads, grid=256))
+    _, t_256 = timed(
+        lambda: shaders.shade("plastic", g, lights=lights, threads=args.threads, grid=256)
+    )
     print(f"plastic, grids of 256 points: {n / t_256 / 1e6:7.1f} M/s   ratio {t_np / t_256:5.1f}x")
 
     path = os.path.join(os.path.dirname(__file__), "out", "glow.sl")
