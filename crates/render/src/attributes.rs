@@ -27,11 +27,11 @@ pub struct Attributes {
     /// `TextureCoordinates`: (s, t) at the corners (0,0), (1,0), (0,1), (1,1).
     pub st: [f32; 8],
     /// `Surface`.
-    pub surface: Option<ShaderRef>,
+    pub surface: Option<Arc<ShaderRef>>,
     /// `Displacement`.
-    pub displacement: Option<ShaderRef>,
+    pub displacement: Option<Arc<ShaderRef>>,
     /// `Atmosphere`.
-    pub atmosphere: Option<ShaderRef>,
+    pub atmosphere: Option<Arc<ShaderRef>>,
     /// Indices (into the frame's light list) of the lights that are on.
     pub lights: Vec<usize>,
     /// `Sides` (1 or 2).

@@ -465,8 +465,8 @@ impl<'s> Renderer<'s> {
         }
     }
 
-    fn shader_ref(&self, name: &str, params: &ParamList) -> ShaderRef {
-        ShaderRef { name: Arc::from(name), params: Arc::new(params.clone()), camera_from_shader: self.camera_from_object() }
+    fn shader_ref(&self, name: &str, params: &ParamList) -> Arc<ShaderRef> {
+        Arc::new(ShaderRef { name: Arc::from(name), params: Arc::new(params.clone()), camera_from_shader: self.camera_from_object() })
     }
 
     /// Interprets one request.

@@ -304,7 +304,7 @@ pub fn from_request(req: &Request, ctx: &BuildContext) -> Result<Option<Vec<Shap
             .filter(|v| !matches!(&*v.name, "width" | "constantwidth"))
             .map(|v| layout.surface_var(&slice_var(v, &slice), &ccounts))
             .collect();
-        out.push(Shape::Curve(Curve { spline, cp, width: w, normal: nrm, eye, half_width, layout, vars: svars }));
+        out.push(Shape::Curve(Box::new(Curve { spline, cp, width: w, normal: nrm, eye, half_width, layout, vars: svars })));
     }
     Ok(Some(out))
 }

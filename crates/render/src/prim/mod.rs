@@ -181,7 +181,7 @@ macro_rules! shapes {
             /// The family's implementation of the pipeline operations.
             pub fn surface(&self) -> &dyn Surface {
                 match self {
-                    $( Shape::$name(s) => s, )*
+                    $( Shape::$name(s) => s.surface_ref(), )*
                 }
             }
         }
@@ -196,9 +196,34 @@ shapes! {
     Paraboloid(quadric::Paraboloid),
     Disk(quadric::Disk),
     Torus(quadric::Torus),
-    PatchMesh(patch::PatchMesh),
+    // Boxed: they are hundreds of bytes, and a frame of spheres would
+    // carry that size in every shape.
+    PatchMesh(Box<patch::PatchMesh>),
     Bilinear(polygon::BilinearPatch),
-    NuPatch(nupatch::NuPatch),
+    NuPatch(Box<nupatch::NuPatch>),
     Points(points::PointSet),
-    Curve(curves::Curve),
+    Curve(Box<curves::Curve>),
 }
+
+/// A shape's payload as the pipeline's trait object, boxed or not.
+trait SurfaceRef {
+    fn surface_ref(&self) -> &dyn Surface;
+}
+
+impl<T: Surface> SurfaceRef for T {
+    fn surface_ref(&self) -> &dyn Surface {
+        self
+    }
+}
+
+macro_rules! boxed_surface_ref {
+    ($($ty:ty),*) => {$(
+        impl SurfaceRef for Box<$ty> {
+            fn surface_ref(&self) -> &dyn Surface {
+                &**self
+            }
+        }
+    )*};
+}
+
+boxed_surface_ref!(patch::PatchMesh, nupatch::NuPatch, curves::Curve);

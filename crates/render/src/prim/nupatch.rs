@@ -363,5 +363,5 @@ pub fn from_request(req: &Request, ctx: &BuildContext) -> Result<Option<Vec<Shap
     }
     let layout = Layout::new(&counts);
     let vars = vars.iter().map(|pv| layout.surface_var(pv, &counts)).collect();
-    Ok(Some(vec![Shape::NuPatch(NuPatch { u, v, cp, rational, layout, vars })]))
+    Ok(Some(vec![Shape::NuPatch(Box::new(NuPatch { u, v, cp, rational, layout, vars }))]))
 }

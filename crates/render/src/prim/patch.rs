@@ -786,5 +786,5 @@ pub fn from_request(req: &Request, ctx: &BuildContext) -> Result<Option<Vec<Shap
         }
         other => other.homogeneous().unwrap_or_default(),
     };
-    Ok(Some(vec![Shape::PatchMesh(PatchMesh::new(u, v, cp, &vars)?)]))
+    Ok(Some(vec![Shape::PatchMesh(Box::new(PatchMesh::new(u, v, cp, &vars)?))]))
 }
