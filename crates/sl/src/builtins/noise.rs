@@ -92,6 +92,25 @@ fn grad3(h: u32, x: f32, y: f32, z: f32) -> f32 {
     g[0] * x + g[1] * y + g[2] * z
 }
 
+/// [`grad3`] by selects instead of a table load (Perlin's improved
+/// `grad`, which is what the table holds): the hash chain ends one load
+/// sooner. The same value (but for the sign of a zero).
+#[inline(always)]
+fn grad3_sel(h: u32, x: f32, y: f32, z: f32) -> f32 {
+    let h = h & 15;
+    let u = if h < 8 { x } else { y };
+    let v = if h < 4 {
+        y
+    } else if h == 12 || h == 14 {
+        x
+    } else {
+        z
+    };
+    let u = f32::from_bits(u.to_bits() ^ ((h & 1) << 31));
+    let v = f32::from_bits(v.to_bits() ^ ((h & 2) << 30));
+    u + v
+}
+
 #[inline]
 fn grad4(h: u32, x: f32, y: f32, z: f32, w: f32) -> f32 {
     let h = h & 31;
@@ -208,7 +227,7 @@ pub fn snoise3x4(x: [f32; 4], y: [f32; 4], z: [f32; 4], seed: u32) -> [f32; 4] {
             for b in 0..2 {
                 let hy = hash(hz, iy + b as i32);
                 for a in 0..2 {
-                    g[a + 2 * b + 4 * c][l] = grad3(hash(hy, ix + a as i32), fx[l] - a as f32, fy[l] - b as f32, zc);
+                    g[a + 2 * b + 4 * c][l] = grad3_sel(hash(hy, ix + a as i32), fx[l] - a as f32, fy[l] - b as f32, zc);
                 }
             }
         }
@@ -262,6 +281,15 @@ mod tests {
             let p = [k as f32 * 0.173 - 20.0, k as f32 * 0.091 + 3.3, k as f32 * -0.057 + 1.1, 0.0];
             for seed in [0, 57, 114] {
                 assert_eq!(snoise3(p[0], p[1], p[2], seed), snoise(p, 3, [0; 4], seed));
+            }
+        }
+    }
+
+    #[test]
+    fn gradients_by_selects_are_the_table_s() {
+        for h in 0..64u32 {
+            for (x, y, z) in [(0.25f32, -0.5f32, 0.75f32), (-0.9, 0.1, -0.3), (0.0, 1.0, -1.0)] {
+                assert_eq!(grad3_sel(h, x, y, z), grad3(h, x, y, z), "h = {h}");
             }
         }
     }
