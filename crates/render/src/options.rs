@@ -69,10 +69,10 @@ pub struct Options {
     /// `Option "limits" "bucketsize"`. The default is 48 x 48: each bucket
     /// dices and shades the pieces that reach it (and samples a margin of
     /// the filter's half width), so pieces that straddle buckets are
-    /// shaded once per bucket. On the seed frame (one thread) 16 x 16 took
-    /// 15.1 s and 107 MiB, 32 x 32 9.6 s and 140 MiB, 48 x 48 8.4 s and
-    /// 229 MiB at 2 threads, 64 x 64 8.3 s and 215 MiB on one thread (327
-    /// at 2): 48 is as fast as 64 for less memory.
+    /// shaded once per bucket. On the seed frame, one thread: 16 x 16 took
+    /// 15.1 s and 107 MiB, 32 x 32 9.6 s and 140 MiB, 64 x 64 8.3 s and
+    /// 215 MiB, 128 x 128 8.5 s and 318 MiB; two threads: 32 x 32 5.4 s
+    /// and 157 MiB, 48 x 48 4.7 s and 229 MiB, 64 x 64 4.7 s and 327 MiB.
     pub bucket_size: (usize, usize),
     /// `Option "limits" "gridsize"`: most micropolygons per grid.
     pub grid_size: usize,
