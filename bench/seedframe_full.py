@@ -116,15 +116,22 @@ def rib_speed(n: int, d: Path) -> dict[str, float]:
     )
     cam = Camera(position=(0.0, -40.0, 20.0), look_at=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0))
     out: dict[str, float] = {}
+    # Three writes each: this machine's kernel spends a second or more of
+    # system time on the first 150 MB a process writes (plain Python writing
+    # the same bytes shows it too), so the first and the best are both shown.
     for name, lod in (("spheres", 0.0), ("lod", 0.5)):
         fw = FrameWriter(d, StarLook(lod_pixels=lod), RenderSettings())
-        t0, c0 = time.perf_counter(), time.process_time()
-        info = fw.write(d / f"big_{name}.rib", stars, cam, "big.png")
-        out[f"{name}_seconds"] = time.perf_counter() - t0
-        out[f"{name}_cpu"] = time.process_time() - c0
-        out[f"{name}_mib"] = info.bytes / 2**20
-        out[f"{name}_as_points"] = info.points
-        (d / f"big_{name}.rib").unlink()
+        for k in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            info = fw.write(d / f"big_{name}.rib", stars, cam, "big.png")
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            if k == 0:
+                out[f"{name}_first_seconds"] = wall
+            if k == 0 or wall < out[f"{name}_seconds"]:
+                out[f"{name}_seconds"], out[f"{name}_cpu"] = wall, cpu
+            out[f"{name}_mib"] = info.bytes / 2**20
+            out[f"{name}_as_points"] = info.points
+            (d / f"big_{name}.rib").unlink()
     # The same per-star requests through the RI API, one call each.
     m = 20000
     r = ri.Ri()
@@ -208,9 +215,11 @@ def main() -> None:
     rs = json.loads(rout)
     n = args.rib_stars
     print(
-        f"RIB for {n} stars: all spheres {rs['spheres_seconds']:.2f} s wall, "
+        f"RIB for {n} stars (best of 3; first write in brackets): all spheres "
+        f"{rs['spheres_seconds']:.2f} s wall [{rs['spheres_first_seconds']:.2f} s], "
         f"{rs['spheres_cpu']:.2f} s CPU ({rs['spheres_mib']:.0f} MiB); with level of detail "
-        f"{rs['lod_seconds']:.2f} s wall, {rs['lod_cpu']:.2f} s CPU ({rs['lod_mib']:.0f} MiB, "
+        f"{rs['lod_seconds']:.2f} s wall [{rs['lod_first_seconds']:.2f} s], "
+        f"{rs['lod_cpu']:.2f} s CPU ({rs['lod_mib']:.0f} MiB, "
         f"{int(rs['lod_as_points'])} stars as points)"
     )
     print(

@@ -64,6 +64,23 @@ def test_template_reads_back_as_the_ri_calls(tmp_path):
     assert len(ours) - len(t.prefix) == 5 * t.record_size
 
 
+def test_template_written_in_chunks_is_the_encoded_block(monkeypatch):
+    import io
+
+    from lichtspiel.scene import binary
+
+    monkeypatch.setattr(binary, "WRITE_CHUNK", 7)
+    rng = np.random.default_rng(4)
+    n = 40
+    x, c = rng.normal(size=n).astype(np.float32), rng.uniform(size=(n, 3)).astype(np.float32)
+    t = RequestTemplate([("Translate", (Num("x"), Num("y"), 0.0)), ("Color", (Floats("c", 3),))])
+    f = io.BytesIO()
+    # Per-record arrays are cut into chunks; a single number is for all.
+    size = t.write(f, n, x=x, y=2.5, c=c)
+    assert f.getvalue() == t.encode(n, x=x, y=2.5, c=c)
+    assert size == len(f.getvalue())
+
+
 def test_template_rejects_non_finite_and_missing_values():
     t = RequestTemplate([("Translate", (Num("x"), 0.0, 0.0))])
     with pytest.raises(ValueError, match="finite"):

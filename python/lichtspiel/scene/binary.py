@@ -76,6 +76,10 @@ def _float_array_header(n: int) -> bytes:
     return bytes([0xC8, n])
 
 
+#: Records encoded at a time by `RequestTemplate.write`.
+WRITE_CHUNK = 1 << 16
+
+
 class RequestTemplate:
     """A fixed sequence of RIB requests, encoded once per record.
 
@@ -164,8 +168,25 @@ class RequestTemplate:
         return self.prefix + self.records(n, **values).tobytes()
 
     def write(self, f: BinaryIO, n: int, **values: npt.ArrayLike) -> int:
-        """Writes the block to an open binary file; returns the bytes written."""
+        """Writes the block to an open binary file; returns the bytes written.
+
+        Records are encoded and written `WRITE_CHUNK` at a time: a million
+        stars' records are 50 MB a layer, and memory that large is fresh
+        pages for the kernel to clear on every frame.
+        """
         f.write(self.prefix)
-        rec = self.records(n, **values)
-        f.write(rec.data.cast("B"))
-        return len(self.prefix) + rec.nbytes
+        arrays = {k: np.asarray(v) for k, v in values.items()}
+        # Per-record values are cut with the records: (n,) for a Num, (n, count)
+        # for Floats; a single number (or one (count,) array) is for all.
+        per_record = {name: (1 if count == 1 else 2) for _, name, count in self._slots}
+        size = len(self.prefix)
+        for start in range(0, n, WRITE_CHUNK):
+            stop = min(n, start + WRITE_CHUNK)
+            part = {
+                k: v[start:stop] if v.ndim == per_record.get(k, -1) and len(v) == n else v
+                for k, v in arrays.items()
+            }
+            rec = self.records(stop - start, **part)
+            f.write(rec.data.cast("B"))
+            size += rec.nbytes
+        return size
