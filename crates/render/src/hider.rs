@@ -1911,97 +1911,66 @@ fn render_bucket(
 
     // Filter the samples into the bucket's pixels.
     let s = &st.samples;
-    let tw = px1 - px0;
-    let th = py1 - py0;
+    let (tw, th) = (px1 - px0, py1 - py0);
     let mut rgba = vec![0.0f32; tw * th * 4];
     let mut zs = vec![f32::INFINITY; tw * th];
     let (hx, hy) = (settings.filter_xwidth * 0.5, settings.filter_ywidth * 0.5);
     let filter = settings.filter;
+    let tile = ((px0, px1, py0, py1), (mx, my));
     if filter.is_separable() {
-        filter_separable(s, &values, filter, (px0, px1, py0, py1), (mx, my), &mut rgba, &mut zs);
-        return (rgba, zs);
-    }
-    for py in py0..py1 {
-        for px in px0..px1 {
-            let (cx, cy) = (px as f32 + 0.5, py as f32 + 0.5);
-            let mut acc = [0.0f32; 4];
-            let mut wsum = 0.0f32;
-            for qy in (py as i64 - my)..=(py as i64 + my) {
-                for qx in (px as i64 - mx)..=(px as i64 + mx) {
-                    if qx < s.x0 || qy < s.y0 || qx >= s.x0 + s.w as i64 || qy >= s.y0 + s.h as i64 {
-                        continue;
+        // Each sample's x and y factors for the 2 mx + 1 columns and
+        // 2 my + 1 rows of pixels it can reach, found once: a pixel's weights
+        // are then products, the same as `weight` gives, bit for bit.
+        let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
+        let mut wx = vec![0.0f32; values.len() * kx];
+        let mut wy = vec![0.0f32; values.len() * ky];
+        for qy in s.y0..s.y0 + s.h as i64 {
+            for qx in s.x0..s.x0 + s.w as i64 {
+                let i0 = s.index(qx, qy, 0);
+                for i in i0..i0 + ns {
+                    let (x, y) = s.at(i);
+                    for d in 0..kx {
+                        wx[i * kx + d] = filter.x_factor(x - ((qx + d as i64 - mx) as f32 + 0.5));
                     }
-                    let i0 = s.index(qx, qy, 0);
-                    for si in 0..ns {
-                        let (x, y) = s.at(i0 + si);
-                        let (dx, dy) = (x - cx, y - cy);
-                        if dx.abs() > hx || dy.abs() > hy {
-                            continue;
-                        }
-                        let w = filter.weight(dx, dy);
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let v = &values[i0 + si];
-                        acc[0] += w * v.c[0];
-                        acc[1] += w * v.c[1];
-                        acc[2] += w * v.c[2];
-                        acc[3] += w * v.a;
-                        wsum += w;
+                    for d in 0..ky {
+                        wy[i * ky + d] = filter.y_factor(y - ((qy + d as i64 - my) as f32 + 0.5));
                     }
                 }
             }
-            let o = ((py - py0) * tw + (px - px0)) * 4;
-            if wsum != 0.0 {
-                for k in 0..4 {
-                    rgba[o + k] = acc[k] / wsum;
-                }
-            }
-            let zmin = (0..ns).map(|si| values[s.index(px as i64, py as i64, si)].z).fold(f32::INFINITY, f32::min);
-            zs[(py - py0) * tw + (px - px0)] = zmin;
         }
+        filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, (dx, dy), _| wx[i * kx + dx] * wy[i * ky + dy]);
+    } else {
+        filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
+            let (x, y) = s.at(i);
+            let (dx, dy) = (x - cx, y - cy);
+            if dx.abs() > hx || dy.abs() > hy {
+                0.0
+            } else {
+                filter.weight(dx, dy)
+            }
+        });
     }
     (rgba, zs)
 }
 
-/// The filter loop of [`render_bucket`] for a separable filter: each
-/// sample's x and y factors for the 2 mx + 1 columns and 2 my + 1 rows of
-/// pixels it can reach are found once, so a pixel's weights are products.
-/// The weights, the order of the sums and the result are those of the
-/// general loop, bit for bit.
-fn filter_separable(
+/// Filters a bucket's samples into its pixels: each pixel is the weighted
+/// mean of the samples of the pixels within the margin (`mx`, `my`) around
+/// it, `weight(i, (px - qx + mx, py - qy + my), (cx, cy))` weighing sample
+/// `i` of pixel (qx, qy) for the pixel centred at (cx, cy); its depth is the
+/// nearest of its own samples'.
+fn filter_tile(
     s: &Samples,
     values: &[SampleValue],
-    filter: &crate::filter_table::FilterTable,
-    (px0, px1, py0, py1): (usize, usize, usize, usize),
-    (mx, my): (i64, i64),
+    ((px0, px1, py0, py1), (mx, my)): ((usize, usize, usize, usize), (i64, i64)),
     rgba: &mut [f32],
     zs: &mut [f32],
+    weight: impl Fn(usize, (usize, usize), (f32, f32)) -> f32,
 ) {
     let ns = s.ns;
-    let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
-    // wx[i * kx + (px - qx + mx)]: sample i (of pixel column qx) for the
-    // pixel column px; likewise wy.
-    let mut wx = vec![0.0f32; values.len() * kx];
-    let mut wy = vec![0.0f32; values.len() * ky];
-    for qy in s.y0..s.y0 + s.h as i64 {
-        for qx in s.x0..s.x0 + s.w as i64 {
-            let i0 = s.index(qx, qy, 0);
-            for i in i0..i0 + ns {
-                let (x, y) = s.at(i);
-                for d in 0..kx {
-                    wx[i * kx + d] = filter.x_factor(x - ((qx + d as i64 - mx) as f32 + 0.5));
-                }
-                for d in 0..ky {
-                    wy[i * ky + d] = filter.y_factor(y - ((qy + d as i64 - my) as f32 + 0.5));
-                }
-            }
-        }
-    }
     let tw = px1 - px0;
-    for py in py0..py1 {
-        for px in px0..px1 {
-            let (px, py) = (px as i64, py as i64);
+    for py in py0 as i64..py1 as i64 {
+        for px in px0 as i64..px1 as i64 {
+            let (cx, cy) = (px as f32 + 0.5, py as f32 + 0.5);
             let mut acc = [0.0f32; 4];
             let mut wsum = 0.0f32;
             for qy in (py - my)..=(py + my) {
@@ -2009,14 +1978,13 @@ fn filter_separable(
                     if qx < s.x0 || qy < s.y0 || qx >= s.x0 + s.w as i64 || qy >= s.y0 + s.h as i64 {
                         continue;
                     }
-                    let (dx, dy) = ((px - qx + mx) as usize, (py - qy + my) as usize);
+                    let cell = ((px - qx + mx) as usize, (py - qy + my) as usize);
                     let i0 = s.index(qx, qy, 0);
-                    for i in i0..i0 + ns {
-                        let w = wx[i * kx + dx] * wy[i * ky + dy];
+                    for (i, v) in (i0..).zip(&values[i0..i0 + ns]) {
+                        let w = weight(i, cell, (cx, cy));
                         if w == 0.0 {
                             continue;
                         }
-                        let v = &values[i];
                         acc[0] += w * v.c[0];
                         acc[1] += w * v.c[1];
                         acc[2] += w * v.c[2];
