@@ -64,39 +64,13 @@ fn grad2(h: u32, x: f32, y: f32) -> f32 {
     (u + v) * 0.5
 }
 
-/// Perlin's 16 gradient directions (the 12 cube edges, four repeated), as
-/// his `grad()` picks them from the hash; a table lookup instead of his
-/// branches, which mispredict on incoherent points.
-const GRAD3: [[f32; 3]; 16] = [
-    [1.0, 1.0, 0.0],
-    [-1.0, 1.0, 0.0],
-    [1.0, -1.0, 0.0],
-    [-1.0, -1.0, 0.0],
-    [1.0, 0.0, 1.0],
-    [-1.0, 0.0, 1.0],
-    [1.0, 0.0, -1.0],
-    [-1.0, 0.0, -1.0],
-    [0.0, 1.0, 1.0],
-    [0.0, -1.0, 1.0],
-    [0.0, 1.0, -1.0],
-    [0.0, -1.0, -1.0],
-    [1.0, 1.0, 0.0],
-    [0.0, -1.0, 1.0],
-    [-1.0, 1.0, 0.0],
-    [0.0, -1.0, -1.0],
-];
-
-#[inline]
-fn grad3(h: u32, x: f32, y: f32, z: f32) -> f32 {
-    let g = GRAD3[(h & 15) as usize];
-    g[0] * x + g[1] * y + g[2] * z
-}
-
-/// [`grad3`] by selects instead of a table load (Perlin's improved
-/// `grad`, which is what the table holds): the hash chain ends one load
-/// sooner. The same value (but for the sign of a zero).
+/// Perlin's improved-noise `grad()`: the dot product of (x, y, z) with one
+/// of his 16 gradient directions (the 12 cube edges, four repeated), picked
+/// by the hash, with selects and sign-bit flips instead of his branches,
+/// which mispredict on incoherent points (and, unlike a table of the
+/// directions, no load at the end of the hash chain).
 #[inline(always)]
-fn grad3_sel(h: u32, x: f32, y: f32, z: f32) -> f32 {
+fn grad3(h: u32, x: f32, y: f32, z: f32) -> f32 {
     let h = h & 15;
     let u = if h < 8 { x } else { y };
     let v = if h < 4 {
@@ -227,7 +201,7 @@ pub fn snoise3x4(x: [f32; 4], y: [f32; 4], z: [f32; 4], seed: u32) -> [f32; 4] {
             for b in 0..2 {
                 let hy = hash(hz, iy + b as i32);
                 for a in 0..2 {
-                    g[a + 2 * b + 4 * c][l] = grad3_sel(hash(hy, ix + a as i32), fx[l] - a as f32, fy[l] - b as f32, zc);
+                    g[a + 2 * b + 4 * c][l] = grad3(hash(hy, ix + a as i32), fx[l] - a as f32, fy[l] - b as f32, zc);
                 }
             }
         }
@@ -286,15 +260,6 @@ mod tests {
     }
 
     #[test]
-    fn gradients_by_selects_are_the_table_s() {
-        for h in 0..64u32 {
-            for (x, y, z) in [(0.25f32, -0.5f32, 0.75f32), (-0.9, 0.1, -0.3), (0.0, 1.0, -1.0)] {
-                assert_eq!(grad3_sel(h, x, y, z), grad3(h, x, y, z), "h = {h}");
-            }
-        }
-    }
-
-    #[test]
     fn four_wide_noise_is_the_scalar_noise() {
         for k in 0..500 {
             let p: [[f32; 3]; 4] = std::array::from_fn(|l| {
@@ -311,7 +276,7 @@ mod tests {
     }
 
     #[test]
-    fn gradient_table_is_perlins_grad() {
+    fn gradients_are_perlins_grad() {
         // Perlin's improved-noise grad(), with its branches.
         fn reference(h: u32, x: f32, y: f32, z: f32) -> f32 {
             let h = h & 15;
