@@ -161,13 +161,7 @@ fn shade_points<'py>(
             let m = co.len() / 3;
             (g.nu, g.nv, g.seed) = (m, 1, a as u64);
             for (name, data, comps) in &rows {
-                let q = match g.vars.iter().position(|v| v.0 == *name) {
-                    Some(i) => &mut g.vars[i].1,
-                    None => {
-                        g.vars.push((name, Vec::new()));
-                        &mut g.vars.last_mut().expect("just pushed").1
-                    }
-                };
+                let q = g.var_mut(name);
                 q.resize(m * comps, 0.0);
                 planes_from_rows(q, &data[a * comps..(a + m) * comps], *comps);
             }

@@ -58,16 +58,13 @@ impl FilterTable {
         if dx.abs() > self.hx || dy.abs() > self.hy {
             return 0.0;
         }
-        if self.constant {
-            return 1.0;
+        if self.is_separable() {
+            return self.x_factor(dx) * self.y_factor(dy);
         }
         let fx = (dx + self.hx) / (2.0 * self.hx) * (self.nx - 1) as f32;
         let fy = (dy + self.hy) / (2.0 * self.hy) * (self.ny - 1) as f32;
         let (ix, iy) = ((fx as usize).min(self.nx - 2), (fy as usize).min(self.ny - 2));
         let (tx, ty) = (fx - ix as f32, fy - iy as f32);
-        if let Some((row, col)) = &self.rows {
-            return lerp_at(row, ix, tx) * lerp_at(col, iy, ty);
-        }
         let r0 = iy * self.nx + ix;
         let r1 = r0 + self.nx;
         let a = self.w[r0] + (self.w[r0 + 1] - self.w[r0]) * tx;
@@ -106,6 +103,7 @@ impl FilterTable {
                 let i = (f as usize).min(n - 2);
                 lerp_at(if axis == 0 { &rc.0 } else { &rc.1 }, i, f - i as f32)
             }
+            // Not separable: callers ask only when `is_separable`.
             None => 0.0,
         }
     }

@@ -239,10 +239,21 @@ impl Globals {
 
     /// Sets (or adds) a varying global.
     pub fn set_var(&mut self, name: &'static str, planes: Vec<f32>) {
-        match self.vars.iter_mut().find(|v| v.0 == name) {
-            Some(v) => v.1 = planes,
-            None => self.vars.push((name, planes)),
-        }
+        *self.var_mut(name) = planes;
+    }
+
+    /// The planes of a varying global to fill in place (added empty if the
+    /// grid has none yet): a caller shading grid after grid keeps its
+    /// buffers.
+    pub fn var_mut(&mut self, name: &'static str) -> &mut Vec<f32> {
+        let i = match self.vars.iter().position(|v| v.0 == name) {
+            Some(i) => i,
+            None => {
+                self.vars.push((name, Vec::new()));
+                self.vars.len() - 1
+            }
+        };
+        &mut self.vars[i].1
     }
 
     /// Sets (or adds) a uniform global.
