@@ -147,6 +147,18 @@ fn overlay(base: &Attributes, start: &Attributes, now: &Attributes) -> Attribute
     a
 }
 
+/// The bound shaders of each combination of shader requests in the frame:
+/// by a key made of the requests (their names, parameters and spaces),
+/// and the last combination by identity (the same `Arc`s, held here so
+/// that they stay the same).
+type BoundShaders = (Arc<Shaders>, Arc<ShaderSources>);
+
+#[derive(Clone, Default)]
+struct SurfaceCache {
+    by_key: HashMap<String, BoundShaders>,
+    last: Option<([Option<Arc<ShaderRef>>; 3], BoundShaders)>,
+}
+
 /// The RenderMan Interface state machine.
 pub struct Renderer<'s> {
     sink: &'s mut dyn FrameSink,
@@ -172,7 +184,7 @@ pub struct Renderer<'s> {
     archive_depth: usize,
     /// Directory of the file being read, for relative archive names.
     base_dir: Vec<PathBuf>,
-    surface_cache: HashMap<String, (Arc<Shaders>, Arc<ShaderSources>)>,
+    surface_cache: SurfaceCache,
     shader_lib: Arc<ShaderLibrary>,
     textures: Arc<crate::texture::TextureCache>,
     errors: usize,
@@ -224,7 +236,7 @@ struct DelayedSnapshot {
     mode: ErrorMode,
     archive_depth: usize,
     base_dir: Vec<PathBuf>,
-    surface_cache: HashMap<String, (Arc<Shaders>, Arc<ShaderSources>)>,
+    surface_cache: SurfaceCache,
     shader_lib: Arc<ShaderLibrary>,
     textures: Arc<crate::texture::TextureCache>,
     decls: rib::Declarations,
@@ -329,7 +341,7 @@ impl<'s> Renderer<'s> {
             aborted: false,
             archive_depth: 0,
             base_dir: Vec::new(),
-            surface_cache: HashMap::new(),
+            surface_cache: SurfaceCache::default(),
             shader_lib: Arc::new(ShaderLibrary::default()),
             textures: Arc::default(),
             errors: 0,
@@ -1114,9 +1126,24 @@ impl<'s> Renderer<'s> {
 
     fn surface_for(&mut self) -> (Arc<Shaders>, Arc<ShaderSources>) {
         let a = &self.gs.attrs;
+        let refs = [a.surface.clone(), a.displacement.clone(), a.atmosphere.clone()];
+        if let Some((last, v)) = &self.surface_cache.last {
+            // The same shader requests as the last primitive's (most
+            // primitives of a frame share them): no key to build.
+            let same = |x: &Option<Arc<ShaderRef>>, y: &Option<Arc<ShaderRef>>| match (x, y) {
+                (Some(x), Some(y)) => Arc::ptr_eq(x, y),
+                (None, None) => true,
+                _ => false,
+            };
+            if last.iter().zip(&refs).all(|(x, y)| same(x, y)) {
+                return v.clone();
+            }
+        }
         let key = format!("{:?}|{:?}|{:?}", a.surface, a.displacement, a.atmosphere);
-        if let Some(s) = self.surface_cache.get(&key) {
-            return s.clone();
+        if let Some(s) = self.surface_cache.by_key.get(&key) {
+            let s = s.clone();
+            self.surface_cache.last = Some((refs, s.clone()));
+            return s;
         }
         let (surface_ref, disp_ref, atmo_ref) = (a.surface.clone(), a.displacement.clone(), a.atmosphere.clone());
         let surface = surface_ref.as_ref().and_then(|r| self.bind_kind(r, sl::ShaderKind::Surface, "Surface"));
@@ -1135,7 +1162,8 @@ impl<'s> Renderer<'s> {
         let sources = ShaderSources { surface: surface_src, displacement: disp.as_ref().map(|d| d.1.clone()) };
         let shaders = Shaders { surface, displacement: disp.map(|d| d.0), atmosphere: atmo.map(|a| a.0) };
         let v = (Arc::new(shaders), Arc::new(sources));
-        self.surface_cache.insert(key, v.clone());
+        self.surface_cache.by_key.insert(key, v.clone());
+        self.surface_cache.last = Some((refs, v.clone()));
         v
     }
 
@@ -1236,7 +1264,7 @@ impl<'s> Renderer<'s> {
         };
         self.lights.clear();
         self.light_handles.clear();
-        self.surface_cache.clear();
+        self.surface_cache = SurfaceCache::default();
         self.sink.frame(frame);
     }
 }
