@@ -31,17 +31,47 @@ impl Default for DiceDefaults {
 /// "Cs", "Os" and "N" fill the standard fields; all others go to
 /// `grid.user`.
 pub fn dice(surface: &dyn Surface, piece: &Piece, nu: usize, nv: usize, defaults: &DiceDefaults) -> Grid {
-    assert!(nu >= 2 && nv >= 2, "a grid needs at least 2 x 2 vertices");
+    dice_window(surface, piece, nu, nv, [0, nu, 0, nv], defaults)
+}
+
+/// Parameters (u, v) of vertex (i, j) of `piece` diced into `nu x nv`
+/// vertices: the lattice [`dice`] uses, its last row and column exactly
+/// on the piece's edges.
+#[inline]
+pub fn lattice_uv(piece: &Piece, nu: usize, nv: usize, i: usize, j: usize) -> (f32, f32) {
+    let du = (piece.u1 - piece.u0) / (nu - 1) as f32;
+    let dv = (piece.v1 - piece.v0) / (nv - 1) as f32;
+    let u = if i + 1 == nu { piece.u1 } else { piece.u0 + du * i as f32 };
+    let v = if j + 1 == nv { piece.v1 } else { piece.v0 + dv * j as f32 };
+    (u, v)
+}
+
+/// The vertices `i0..i1` along u and `j0..j1` along v of the grid that
+/// [`dice`] makes of `piece` at `nu x nv`: the same values, bit for bit,
+/// as that grid's (a window of at least 2 x 2 vertices).
+pub fn dice_window(
+    surface: &dyn Surface,
+    piece: &Piece,
+    full_nu: usize,
+    full_nv: usize,
+    [i0, i1, j0, j1]: [usize; 4],
+    defaults: &DiceDefaults,
+) -> Grid {
+    assert!(full_nu >= 2 && full_nv >= 2, "a grid needs at least 2 x 2 vertices");
+    assert!(i0 + 2 <= i1 && i1 <= full_nu && j0 + 2 <= j1 && j1 <= full_nv, "a window of at least 2 x 2 vertices");
+    let (nu, nv) = (i1 - i0, j1 - j0);
     let mut g = Grid::new(nu, nv);
     let n = nu * nv;
-    g.du = (piece.u1 - piece.u0) / (nu - 1) as f32;
-    g.dv = (piece.v1 - piece.v0) / (nv - 1) as f32;
-    for j in 0..nv {
-        let v = if j + 1 == nv { piece.v1 } else { piece.v0 + g.dv * j as f32 };
-        for i in 0..nu {
-            let u = if i + 1 == nu { piece.u1 } else { piece.u0 + g.du * i as f32 };
+    g.du = (piece.u1 - piece.u0) / (full_nu - 1) as f32;
+    g.dv = (piece.v1 - piece.v0) / (full_nv - 1) as f32;
+    let us: Vec<f32> = (i0..i1).map(|i| lattice_uv(piece, full_nu, full_nv, i, 0).0).collect();
+    let vs: Vec<f32> = (j0..j1).map(|j| lattice_uv(piece, full_nu, full_nv, 0, j).1).collect();
+    let mut points = Vec::with_capacity(n);
+    surface.eval_lattice(&us, &vs, &mut points);
+    for (j, &v) in vs.iter().enumerate() {
+        for (i, &u) in us.iter().enumerate() {
             let k = j * nu + i;
-            let sp = surface.eval(u, v);
+            let sp = points[k];
             g.p.set(k, sp.p);
             g.dpdu.set(k, sp.dpdu);
             g.dpdv.set(k, sp.dpdv);

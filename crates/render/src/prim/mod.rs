@@ -144,6 +144,16 @@ pub trait Surface {
     /// Position and derivatives at global parameters `(u, v)`.
     fn eval(&self, u: f32, v: f32) -> SurfacePoint;
 
+    /// [`Surface::eval`] at every `(us[i], vs[j])`, row after row (`v`
+    /// outer) into `out` (`us.len() * vs.len()` points): the same values.
+    /// Families whose evaluation separates in u and v override it (a
+    /// sphere's lattice needs one sine and cosine per row and column, not
+    /// per point).
+    fn eval_lattice(&self, us: &[f32], vs: &[f32], out: &mut Vec<SurfacePoint>) {
+        out.clear();
+        out.extend(vs.iter().flat_map(|&v| us.iter().map(move |&u| (u, v))).map(|(u, v)| self.eval(u, v)));
+    }
+
     /// The primitive variables (other than P) of this surface.
     fn vars(&self) -> &[SurfaceVar];
 

@@ -84,6 +84,18 @@ impl Sphere {
     fn phi(&self, v: f32) -> f32 {
         self.phimin + v * (self.phimax - self.phimin)
     }
+
+    /// The point of longitude and latitude with these sines and cosines.
+    #[inline]
+    fn at(&self, (st, ct): (f32, f32), (sp, cp): (f32, f32)) -> SurfacePoint {
+        let r = self.radius;
+        let dphi = self.phimax - self.phimin;
+        SurfacePoint {
+            p: Vec3::new(r * cp * ct, r * cp * st, r * sp),
+            dpdu: Vec3::new(-r * cp * st, r * cp * ct, 0.0) * self.thetamax,
+            dpdv: Vec3::new(-r * sp * ct, -r * sp * st, r * cp) * dphi,
+        }
+    }
 }
 
 impl Surface for Sphere {
@@ -96,16 +108,15 @@ impl Surface for Sphere {
     }
 
     fn eval(&self, u: f32, v: f32) -> SurfacePoint {
-        let theta = u * self.thetamax;
-        let phi = self.phi(v);
-        let (st, ct) = theta.sin_cos();
-        let (sp, cp) = phi.sin_cos();
-        let r = self.radius;
-        let dphi = self.phimax - self.phimin;
-        SurfacePoint {
-            p: Vec3::new(r * cp * ct, r * cp * st, r * sp),
-            dpdu: Vec3::new(-r * cp * st, r * cp * ct, 0.0) * self.thetamax,
-            dpdv: Vec3::new(-r * sp * ct, -r * sp * st, r * cp) * dphi,
+        self.at((u * self.thetamax).sin_cos(), self.phi(v).sin_cos())
+    }
+
+    fn eval_lattice(&self, us: &[f32], vs: &[f32], out: &mut Vec<SurfacePoint>) {
+        let thetas: Vec<(f32, f32)> = us.iter().map(|&u| (u * self.thetamax).sin_cos()).collect();
+        out.clear();
+        for &v in vs {
+            let phi = self.phi(v).sin_cos();
+            out.extend(thetas.iter().map(|&theta| self.at(theta, phi)));
         }
     }
 

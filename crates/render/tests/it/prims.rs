@@ -371,3 +371,45 @@ fn from_request_ignores_other_requests() {
         assert!(matches!(build(rib), Ok(None)), "{rib}");
     }
 }
+
+/// A lattice evaluated at once (a sphere's separates in u and v) holds
+/// exactly what evaluating its points one by one gives.
+#[test]
+fn lattices_evaluate_as_their_points() {
+    let us = [0.0, 0.1, 0.37, 0.5, 0.99, 1.0];
+    let vs = [0.0, 0.25, 0.6, 1.0];
+    for c in quadric_cases() {
+        let mut lattice = Vec::new();
+        c.surface.eval_lattice(&us, &vs, &mut lattice);
+        assert_eq!(lattice.len(), us.len() * vs.len(), "{}", c.label);
+        for (j, &v) in vs.iter().enumerate() {
+            for (i, &u) in us.iter().enumerate() {
+                assert_eq!(lattice[j * us.len() + i], c.surface.eval(u, v), "{} at ({u}, {v})", c.label);
+            }
+        }
+    }
+}
+
+/// A window of a grid is that grid's vertices, bit for bit: positions,
+/// derivatives, parameters, texture coordinates and the steps du, dv.
+#[test]
+fn a_dice_window_is_part_of_the_whole_grid() {
+    let sphere = Sphere::new(1.5, -1.5, 1.5, 300.0, Vec::new());
+    let piece = Piece { u0: 0.25, u1: 0.75, v0: 0.1, v1: 0.9 };
+    let d = DiceDefaults::default();
+    let (nu, nv) = (13, 9);
+    let whole = dice(&sphere, &piece, nu, nv, &d);
+    for [i0, i1, j0, j1] in [[0, nu, 0, nv], [3, 8, 2, 9], [0, 2, 7, 9], [11, 13, 0, 4]] {
+        let w = render::prim::dice::dice_window(&sphere, &piece, nu, nv, [i0, i1, j0, j1], &d);
+        assert_eq!((w.nu, w.nv, w.du, w.dv), (i1 - i0, j1 - j0, whole.du, whole.dv));
+        for j in 0..w.nv {
+            for i in 0..w.nu {
+                let (k, kw) = ((j0 + j) * nu + i0 + i, j * w.nu + i);
+                assert_eq!(w.p.get(kw), whole.p.get(k));
+                assert_eq!(w.dpdu.get(kw), whole.dpdu.get(k));
+                assert_eq!(w.ng.get(kw), whole.ng.get(k));
+                assert_eq!((w.u[kw], w.v[kw], w.s[kw], w.t[kw]), (whole.u[k], whole.v[k], whole.s[k], whole.t[k]));
+            }
+        }
+    }
+}
