@@ -23,7 +23,7 @@ use crate::attributes::Attributes;
 use crate::camera::Camera;
 use crate::grid::Grid;
 use crate::math::{Bound3, Mat3, Mat4, Rect, Vec3};
-use crate::prim::dice::DiceDefaults;
+use crate::prim::dice::{dice_window, lattice_uv, DiceDefaults};
 use crate::prim::{dice, Piece, Shape, Split};
 use crate::shading::{shade_grid, FrameSpaces, Light, ShadeJob, ShaderSources, Shaded, Shaders};
 
@@ -479,6 +479,9 @@ struct BucketState<'a> {
     lists: Vec<Vec<Hit>>,
     /// Per pixel: the list length at which to flush it next.
     next_flush: Vec<u32>,
+    /// Per pixel: how many of its held points (the first) are in depth
+    /// order (those kept by the last flush).
+    sorted_len: Vec<u32>,
     /// No point still to come lies in front of this depth (the nearest
     /// depth of the piece being processed, less the bounds' margin).
     front: f32,
@@ -499,6 +502,9 @@ struct BucketState<'a> {
     prim_id: u32,
     /// Per sample: what has been composited so far (front to back).
     acc: Vec<Acc>,
+    /// Per pixel and group of 64 samples: those opaque enough
+    /// (`othreshold`), which later points no longer change.
+    done: Vec<u64>,
     /// Visible points made in this bucket.
     points: u64,
     /// The grid being sampled: its fragments per pixel, merged (see
@@ -533,24 +539,24 @@ struct Merged {
     front: bool,
 }
 
-/// A sample's composite of the visible points already known to be final.
+/// A sample's composite of the visible points already known to be final
+/// (channels in four lanes, the fourth unused, so that compositing a
+/// point is one vector operation per quantity).
 #[derive(Clone, Copy)]
 struct Acc {
-    c: [f32; 3],
-    a: [f32; 3],
-    trans: [f32; 3],
+    c: [f32; 4],
+    a: [f32; 4],
+    trans: [f32; 4],
     /// Depth of the first point composited.
     z: f32,
     /// The last point composited, to merge duplicates across flushes.
     last_z: f32,
     last_prim: u32,
-    /// Opaque enough (`othreshold`): later points are ignored.
-    done: bool,
 }
 
 impl Default for Acc {
     fn default() -> Self {
-        Acc { c: [0.0; 3], a: [0.0; 3], trans: [1.0; 3], z: f32::INFINITY, last_z: f32::NEG_INFINITY, last_prim: u32::MAX, done: false }
+        Acc { c: [0.0; 4], a: [0.0; 4], trans: [1.0; 4], z: f32::INFINITY, last_z: f32::NEG_INFINITY, last_prim: u32::MAX }
     }
 }
 
@@ -679,7 +685,11 @@ impl<'a> BucketState<'a> {
                 continue;
             }
             let (nu, nv) = if nu == 0 { (2, 2) } else { (nu, nv) };
-            let grid = dice(surf, &piece, nu, nv, &defaults);
+            let window = match w.rect {
+                Some(r) => self.bucket_window(surf, &piece, prim, (nu, nv), &r),
+                None => [0, nu, 0, nv],
+            };
+            let grid = dice_window(surf, &piece, nu, nv, window, &defaults);
             self.shade_and_sample(prim, grid);
         }
     }
@@ -698,17 +708,32 @@ impl<'a> BucketState<'a> {
             return;
         }
         let ns = self.samples.ns;
-        if list.len() > 1 {
-            // By depth, then arrival (deterministic for equal depths): a
-            // sort of 8-byte keys, then one pass to put the points in order.
+        let sorted = (self.sorted_len[p] as usize).min(list.len());
+        if list.len() > 1 && sorted < list.len() {
+            // By depth, then arrival (deterministic for equal depths). The
+            // points held from the last flush are in that order already:
+            // only the new ones are sorted (8-byte keys), then merged in.
+            let key = |h: &Hit, i: usize| (u64::from(depth_key(h.z)) << 32) | i as u64;
             self.keys.clear();
-            self.keys.extend(list.iter().enumerate().map(|(i, h)| (u64::from(depth_key(h.z)) << 32) | i as u64));
+            self.keys.extend(list[sorted..].iter().enumerate().map(|(i, h)| key(h, sorted + i)));
             self.keys.sort_unstable();
             self.order.clear();
-            self.order.extend(self.keys.iter().map(|k| list[(k & 0xffff_ffff) as usize]));
+            let mut a = 0;
+            for &k in &self.keys {
+                while a < sorted && key(&list[a], a) < k {
+                    self.order.push(list[a]);
+                    a += 1;
+                }
+                self.order.push(list[(k & 0xffff_ffff) as usize]);
+            }
+            self.order.extend_from_slice(&list[a..sorted]);
             std::mem::swap(&mut list, &mut self.order);
         }
+        // Opaque enough in every channel: 1 - trans >= othreshold, that is
+        // trans <= 1 - othreshold (the unused lane always passes).
         let t = self.settings.othreshold.to_array();
+        let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
+        let groups = ns.div_ceil(64);
         let mut became_opaque = false;
         let mut behind = list.len();
         for (i, h) in list.iter().enumerate() {
@@ -716,16 +741,18 @@ impl<'a> BucketState<'a> {
                 behind = i;
                 break;
             }
+            let g = p * groups + h.group as usize;
             let base = p * ns + h.group as usize * 64;
-            let mut m = h.mask;
+            // Samples already opaque enough take nothing more.
+            let mut m = h.mask & !self.done[g];
+            let colour = [h.c[0], h.c[1], h.c[2], 0.0];
+            let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
+            let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
             while m != 0 {
                 let bit = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let s = base + bit;
                 let acc = &mut self.acc[s];
-                if acc.done {
-                    continue;
-                }
                 // A point of the same primitive at (nearly) the same
                 // depth is the overlap of neighbouring micropolygons:
                 // count it once.
@@ -735,17 +762,15 @@ impl<'a> BucketState<'a> {
                 if acc.z == f32::INFINITY {
                     acc.z = h.z;
                 }
-                for k in 0..3 {
-                    acc.c[k] += acc.trans[k] * h.c[k];
-                    if !h.matte {
-                        acc.a[k] += acc.trans[k] * h.o[k];
-                    }
-                    acc.trans[k] *= 1.0 - h.o[k];
+                for k in 0..4 {
+                    acc.c[k] += acc.trans[k] * colour[k];
+                    acc.a[k] += acc.trans[k] * alpha[k];
+                    acc.trans[k] *= clear[k];
                 }
                 acc.last_z = h.z;
                 acc.last_prim = h.prim;
-                if (0..3).all(|k| 1.0 - acc.trans[k] >= t[k]) {
-                    acc.done = true;
+                if (0..4).all(|k| acc.trans[k] <= limit[k]) {
+                    self.done[g] |= 1 << bit;
                     if h.z < self.opaque_z[s] {
                         self.opaque_z[s] = h.z;
                         became_opaque = true;
@@ -762,22 +787,14 @@ impl<'a> BucketState<'a> {
         let mut kept = 0;
         for i in behind..list.len() {
             let h = list[i];
-            let base = p * ns + h.group as usize * 64;
-            let mut mask = h.mask;
-            let mut m = mask;
-            while m != 0 {
-                let bit = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if self.acc[base + bit].done {
-                    mask &= !(1u64 << bit);
-                }
-            }
+            let mask = h.mask & !self.done[p * groups + h.group as usize];
             if mask != 0 {
                 list[kept] = Hit { mask, ..h };
                 kept += 1;
             }
         }
         list.truncate(kept);
+        self.sorted_len[p] = kept as u32;
         // Flush this pixel again after PIXEL_FLUSH_AT new points, or when its
         // held points have doubled, whichever is later: each point is
         // sorted O(1) times.
@@ -874,6 +891,61 @@ impl<'a> BucketState<'a> {
         Some(g)
     }
 
+    /// The part of the `nu x nv` grid of `piece` that this bucket needs:
+    /// its vertex ranges `[i0, i1, j0, j1]` holding every micropolygon
+    /// whose raster bound reaches the bucket's sample region (as
+    /// [`BucketState::sample_grid`] tests it), and one ring of vertices
+    /// more, so that the shaders' derivatives (central differences) are
+    /// those of the whole grid. A piece that crosses the region's edge is
+    /// then diced, shaded and sampled only where the bucket sees it; the
+    /// micropolygons are the same, bit for bit, as the whole grid's.
+    ///
+    /// The whole grid when the piece lies inside the region, crosses the
+    /// eye plane, or is displaced (displacement moves its micropolygons
+    /// after this test).
+    fn bucket_window(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, (nu, nv): (usize, usize), rect: &Rect) -> [usize; 4] {
+        let whole = [0, nu, 0, nv];
+        let g = &self.region;
+        let inside = rect.x0 - 0.01 >= g.x0 && rect.x1 + 0.01 < g.x1 && rect.y0 - 0.01 >= g.y0 && rect.y1 + 0.01 < g.y1;
+        if inside || prim.surface.displacement.is_some() || (nu - 1) * (nv - 1) < 16 {
+            return whole;
+        }
+        let near = self.camera.near.max(1e-6);
+        let us: Vec<f32> = (0..nu).map(|i| lattice_uv(piece, nu, nv, i, 0).0).collect();
+        let vs: Vec<f32> = (0..nv).map(|j| lattice_uv(piece, nu, nv, 0, j).1).collect();
+        let mut points = Vec::with_capacity(nu * nv);
+        surf.eval_lattice(&us, &vs, &mut points);
+        let mut raster = Vec::with_capacity(nu * nv);
+        for sp in &points {
+            let pc = prim.camera_from_object.transform_point3(sp.p);
+            if pc.z < near {
+                return whole;
+            }
+            raster.push(self.camera.raster(pc));
+        }
+        let (mut i0, mut i1, mut j0, mut j1) = (usize::MAX, 0, usize::MAX, 0);
+        for j in 0..nv - 1 {
+            for i in 0..nu - 1 {
+                let q = [raster[j * nu + i], raster[j * nu + i + 1], raster[(j + 1) * nu + i], raster[(j + 1) * nu + i + 1]];
+                let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
+                let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
+                let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+                let y1 = q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
+                // sample_grid's test of its pixel range (the region's
+                // edges are whole pixels): the same raster positions.
+                if x0 - 0.01 < g.x1 && x1 + 0.01 >= g.x0 && y0 - 0.01 < g.y1 && y1 + 0.01 >= g.y0 {
+                    (i0, i1, j0, j1) = (i0.min(i), i1.max(i), j0.min(j), j1.max(j));
+                }
+            }
+        }
+        if i0 == usize::MAX {
+            // None reaches the region: the smallest grid (it samples nothing).
+            return [0, 2, 0, 2];
+        }
+        // Micropolygons i0..=i1 have vertices i0..=i1 + 1; one more ring.
+        [i0.saturating_sub(1), (i1 + 3).min(nu), j0.saturating_sub(1), (j1 + 3).min(nv)]
+    }
+
     /// Vertices along u and v for a grid of micropolygons of about
     /// ShadingRate pixels, and which way to split if that is too many.
     ///
@@ -887,15 +959,14 @@ impl<'a> BucketState<'a> {
         const K: usize = 5;
         let mut pts = [Vec3::ZERO; K * K];
         let mut nrm = [Vec3::ZERO; K * K];
-        for j in 0..K {
-            for i in 0..K {
-                let u = piece.u0 + (piece.u1 - piece.u0) * i as f32 / (K - 1) as f32;
-                let v = piece.v0 + (piece.v1 - piece.v0) * j as f32 / (K - 1) as f32;
-                let sp = surf.eval(u, v);
-                let pc = prim.camera_from_object.transform_point3(sp.p);
-                pts[j * K + i] = self.camera.raster(pc.with_z(pc.z.max(self.camera.near.max(1e-6))));
-                nrm[j * K + i] = sp.dpdu.cross(sp.dpdv).normalize_or_zero();
-            }
+        let us: [f32; K] = std::array::from_fn(|i| piece.u0 + (piece.u1 - piece.u0) * i as f32 / (K - 1) as f32);
+        let vs: [f32; K] = std::array::from_fn(|j| piece.v0 + (piece.v1 - piece.v0) * j as f32 / (K - 1) as f32);
+        let mut lattice = Vec::with_capacity(K * K);
+        surf.eval_lattice(&us, &vs, &mut lattice);
+        for (k, sp) in lattice.iter().enumerate() {
+            let pc = prim.camera_from_object.transform_point3(sp.p);
+            pts[k] = self.camera.raster(pc.with_z(pc.z.max(self.camera.near.max(1e-6))));
+            nrm[k] = sp.dpdu.cross(sp.dpdv).normalize_or_zero();
         }
         let turn = |a: Vec3, b: Vec3| if a == Vec3::ZERO || b == Vec3::ZERO { 0.0 } else { a.dot(b).clamp(-1.0, 1.0).acos() };
         let (mut lu, mut lv, mut tu, mut tv) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
@@ -1183,11 +1254,26 @@ impl<'a> BucketState<'a> {
         let mp = |i: usize, j: usize| winding[j * (nu - 1) + i];
         let mut mark = |a: Vec3, b: Vec3| {
             const PAD: f32 = 0.05;
-            let px0 = ifloor(a.x.min(b.x) - PAD).max(sx0);
-            let px1 = (ifloor(a.x.max(b.x) + PAD) + 1).min(sx1);
-            let py0 = ifloor(a.y.min(b.y) - PAD).max(sy0);
-            let py1 = (ifloor(a.y.max(b.y) + PAD) + 1).min(sy1);
+            let (ylo, yhi) = (a.y.min(b.y) - PAD, a.y.max(b.y) + PAD);
+            let (xlo, xhi) = (a.x.min(b.x) - PAD, a.x.max(b.x) + PAD);
+            let py0 = ifloor(ylo).max(sy0);
+            let py1 = (ifloor(yhi) + 1).min(sy1);
+            // Per row of pixels, the part of the edge within the row (both
+            // widened by PAD): a segment crosses O(its length) pixels, not
+            // its bound's.
+            let dy = b.y - a.y;
+            let slope = if dy.abs() > 1e-6 { (b.x - a.x) / dy } else { 0.0 };
+            let steep = dy.abs() > 1e-6;
             for py in py0..py1 {
+                let (r0, r1) = ((py as f32 - PAD).max(ylo), (py as f32 + 1.0 + PAD).min(yhi));
+                let (x0, x1) = if steep {
+                    let (u, v) = (a.x + (r0 - a.y) * slope, a.x + (r1 - a.y) * slope);
+                    ((u.min(v) - PAD).max(xlo), (u.max(v) + PAD).min(xhi))
+                } else {
+                    (xlo, xhi)
+                };
+                let px0 = ifloor(x0).max(sx0);
+                let px1 = (ifloor(x1) + 1).min(sx1);
                 let row = (py - sy0) as usize * w;
                 for px in px0..px1 {
                     self.outline[row + (px - sx0) as usize] = serial;
@@ -1297,6 +1383,7 @@ impl<'a> BucketState<'a> {
                     let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
                     let full = u64::MAX >> (64 - ns);
                     for py in py0..py1 {
+                        let (c0, c1) = quad.centre_span(py, px0, px1);
                         for px in px0..px1 {
                             let pixel = self.samples.pixel(px, py);
                             // Inside the grid's outline the pixel is covered:
@@ -1306,13 +1393,13 @@ impl<'a> BucketState<'a> {
                             // their centroid (z, Ci and Oi are linear over
                             // each triangle: the mean of the samples' own).
                             let (mask, cx, cy) = if self.outline[pixel] != serial {
-                                if !quad.holds_centre(px, py) {
+                                if px < c0 || px >= c1 || !quad.holds_centre(px, py) {
                                     continue;
                                 }
                                 (full, px as f32 + 0.5, py as f32 + 0.5)
                             } else {
                                 let Some(c) = quad.cover(&self.samples, px, py) else { continue };
-                                c
+                                                                c
                             };
                             // The triangle is the side of the diagonal (0, 3)
                             // the point lies on.
@@ -1612,6 +1699,31 @@ impl Quad {
         self.planes.iter().all(|p| p[0] * rx + p[1] * ry + p[2] >= 0.0)
     }
 
+    /// Pixels of row `py` within `px0..px1` whose centres may be inside:
+    /// a range holding every `px` for which [`Quad::holds_centre`] is true
+    /// (widened by one pixel each side for the rounding of the division).
+    #[inline]
+    fn centre_span(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
+        let ry = py as f32 + 0.5 - self.origin.1;
+        let (mut lo, mut hi) = (px0 as f32 + 0.5 - self.origin.0, px1 as f32 - 0.5 - self.origin.0);
+        for p in &self.planes {
+            // p[0] x + p[1] ry + p[2] >= 0.
+            let r = p[1] * ry + p[2];
+            if p[0] > 1e-6 {
+                lo = lo.max(-r / p[0]);
+            } else if p[0] < -1e-6 {
+                hi = hi.min(-r / p[0]);
+            }
+        }
+        // A NaN bound (a degenerate plane) gives the empty span too.
+        if lo.partial_cmp(&hi).is_none_or(|o| o == std::cmp::Ordering::Greater) {
+            return (px0, px0);
+        }
+        let c0 = ifloor(lo + self.origin.0 - 0.5).max(px0);
+        let c1 = (iceil(hi + self.origin.0 - 0.5) + 1).min(px1);
+        (c0, c1)
+    }
+
     /// The samples of pixel (px, py) inside the quad, and their centroid
     /// (raster coordinates); `None` when there are none.
     #[inline(never)]
@@ -1886,6 +1998,7 @@ fn render_bucket(
         region,
         lists: vec![Vec::new(); npix],
         next_flush: vec![PIXEL_FLUSH_AT as u32; npix],
+        sorted_len: vec![0; npix],
         front: f32::NEG_INFINITY,
         keys: Vec::new(),
         order: Vec::new(),
@@ -1894,6 +2007,7 @@ fn render_bucket(
         stats,
         prim_id: 0,
         acc: vec![Acc::default(); n],
+        done: vec![0; npix * ns.div_ceil(64)],
         points: 0,
         merged: Vec::new(),
         merged_head: vec![u32::MAX; npix],
@@ -1907,7 +2021,7 @@ fn render_bucket(
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
     let values: Vec<SampleValue> =
-        st.acc.iter().map(|a| SampleValue { c: a.c, a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }).collect();
+        st.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }).collect();
 
     // Filter the samples into the bucket's pixels.
     let s = &st.samples;

@@ -776,3 +776,32 @@ fn shadow_maps_darken_what_the_light_cannot_see() {
     assert!(at(0.0, 0.8) < 0.05 * lit);
     assert!(at(0.0, -1.6) > 0.3);
 }
+
+/// Each bucket dices, shades and samples only the part of a grid that it
+/// sees (with a ring of vertices around it, for the shaders' derivatives):
+/// the pixels are the same, bit for bit, whatever the bucket size. The
+/// shader's colour depends on derivatives of noise, which differ at a
+/// grid's edge.
+#[test]
+fn bucket_size_does_not_change_the_pixels() {
+    let dir = temp_dir("bucket_size");
+    std::fs::write(
+        dir.join("ddnoise.sl"),
+        "surface ddnoise() {\n  float n = noise(P * 7);\n  Oi = Os;\n  Ci = Oi * Cs * (0.2 + 4 * abs(Du(n) * du) + 4 * abs(Dv(n) * dv));\n}\n",
+    )
+    .expect("write shader");
+    let mut rib = format!("{HEADER}Option \"searchpath\" \"shader\" [\"{}\"]\nWorldBegin\nSurface \"ddnoise\"\nOpacity 0.4 0.4 0.4\n", dir.display());
+    for i in 0..12 {
+        let a = i as f32 * 0.9;
+        rib.push_str(&format!("AttributeBegin\nTranslate {} {} {}\nSphere 0.35 -0.35 0.35 360\nAttributeEnd\n", a.sin() * 0.5, a.cos() * 0.5, 3.0 + i as f32 * 0.1));
+    }
+    rib.push_str("WorldEnd\n");
+    let with = |b: u32| render(&rib.replace("WorldBegin", &format!("Option \"limits\" \"bucketsize\" [{b} {b}]\nWorldBegin")));
+    let one = with(200);
+    assert!(one.errors.is_empty(), "{:?}", one.errors);
+    assert!(mean(&one.frames[0], 0) > 0.01);
+    for b in [16, 24, 48] {
+        let c = with(b);
+        assert!(c.frames[0].image.rgba == one.frames[0].image.rgba, "buckets of {b} px differ from one bucket");
+    }
+}
