@@ -520,6 +520,17 @@ struct BucketState<'a> {
     grid_serial: u32,
 }
 
+/// Buffers a bucket leaves to the next one its worker renders: the pixels'
+/// point lists (empty, with their capacity) and sorting and merging
+/// scratch, so that a frame allocates them once per worker.
+#[derive(Default)]
+struct Scratch {
+    lists: Vec<Vec<Hit>>,
+    keys: Vec<u64>,
+    order: Vec<Hit>,
+    merged: Vec<Merged>,
+}
+
 /// What the micropolygons of one grid leave in one pixel, merged: the
 /// samples they cover and the sums of their centroid values, weighted by
 /// sample count.
@@ -1906,48 +1917,68 @@ pub fn render(
 
     let done = AtomicUsize::new(0);
     let total = nbx * nby;
-    let tiles: Vec<(usize, usize, Vec<f32>, Vec<f32>)> = (0..total)
+    // Heaviest buckets first (by the primitives binned to them), each
+    // worker taking the next one left: the buckets that finish last are
+    // light ones, so no core waits long on another's (a galaxy's centre
+    // bucket can hold a tenth of the frame's work). Each worker reuses its
+    // scratch from bucket to bucket. The pixels do not depend on the order.
+    let mut schedule: Vec<usize> = (0..total).collect();
+    schedule.sort_by_key(|&b| (Reverse(bins[b].len() + dbins[b].len()), b));
+    let next = AtomicUsize::new(0);
+    let workers = rayon::current_num_threads().clamp(1, total.max(1));
+    let bucket = |b: usize, scratch: &mut Scratch| {
+        let (bx, by) = (b % nbx, b / nbx);
+        let px0 = wx0 + bx * bw;
+        let py0 = wy0 + by * bh;
+        let px1 = (px0 + bw).min(wx1);
+        let py1 = (py0 + bh).min(wy1);
+        if settings.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            let n = (px1 - px0) * (py1 - py0);
+            return (px0, py0, vec![0.0; n * 4], vec![f32::INFINITY; n]);
+        }
+        // The delayed archives this bucket reaches (nested ones too),
+        // read by the first bucket that needs each.
+        let mut touched: Vec<Arc<Delayed>> = dbins[b].iter().map(|&j| delayed[j as usize].clone()).collect();
+        let mut exps: Vec<Arc<Expanded>> = Vec::new();
+        while exps.len() < touched.len() {
+            let e = touched[exps.len()].get(&binning, camera, stats);
+            touched.extend(e.delayed.iter().filter(|d| d.reaches(bx, by)).cloned());
+            exps.push(e);
+        }
+        let tile = {
+            let mut list: Vec<(f32, &PrimInstance)> = bins[b].iter().map(|&i| (zmins[i as usize], &prims[i as usize])).collect();
+            for e in &exps {
+                let bin = &e.bins[(by - e.origin.1) * e.width + (bx - e.origin.0)];
+                list.extend(bin.iter().map(|&i| (e.prims[i as usize].1, &e.prims[i as usize].0)));
+            }
+            if !exps.is_empty() {
+                // Stable: the frame's own primitives keep their order.
+                list.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            let list: Vec<&PrimInstance> = list.into_iter().map(|(_, p)| p).collect();
+            render_bucket(&list, camera, settings, stats, (px0, px1, py0, py1), (mx, my), scratch)
+        };
+        for d in &touched {
+            d.release(stats);
+        }
+        drop(exps);
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        progress(d, total);
+        (px0, py0, tile.0, tile.1)
+    };
+    let tiles: Vec<(usize, usize, Vec<f32>, Vec<f32>)> = (0..workers)
         .into_par_iter()
-        .map(|b| {
-            let (bx, by) = (b % nbx, b / nbx);
-            let px0 = wx0 + bx * bw;
-            let py0 = wy0 + by * bh;
-            let px1 = (px0 + bw).min(wx1);
-            let py1 = (py0 + bh).min(wy1);
-            if settings.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                let n = (px1 - px0) * (py1 - py0);
-                return (px0, py0, vec![0.0; n * 4], vec![f32::INFINITY; n]);
+        .map(|_| {
+            let mut scratch = Scratch::default();
+            let mut out = Vec::new();
+            loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&b) = schedule.get(k) else { break };
+                out.push(bucket(b, &mut scratch));
             }
-            // The delayed archives this bucket reaches (nested ones too),
-            // read by the first bucket that needs each.
-            let mut touched: Vec<Arc<Delayed>> = dbins[b].iter().map(|&j| delayed[j as usize].clone()).collect();
-            let mut exps: Vec<Arc<Expanded>> = Vec::new();
-            while exps.len() < touched.len() {
-                let e = touched[exps.len()].get(&binning, camera, stats);
-                touched.extend(e.delayed.iter().filter(|d| d.reaches(bx, by)).cloned());
-                exps.push(e);
-            }
-            let tile = {
-                let mut list: Vec<(f32, &PrimInstance)> = bins[b].iter().map(|&i| (zmins[i as usize], &prims[i as usize])).collect();
-                for e in &exps {
-                    let bin = &e.bins[(by - e.origin.1) * e.width + (bx - e.origin.0)];
-                    list.extend(bin.iter().map(|&i| (e.prims[i as usize].1, &e.prims[i as usize].0)));
-                }
-                if !exps.is_empty() {
-                    // Stable: the frame's own primitives keep their order.
-                    list.sort_by(|a, b| a.0.total_cmp(&b.0));
-                }
-                let list: Vec<&PrimInstance> = list.into_iter().map(|(_, p)| p).collect();
-                render_bucket(&list, camera, settings, stats, (px0, px1, py0, py1), (mx, my))
-            };
-            for d in &touched {
-                d.release(stats);
-            }
-            drop(exps);
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            progress(d, total);
-            (px0, py0, tile.0, tile.1)
+            out
         })
+        .flatten()
         .collect();
 
     let mut rgba = vec![0.0f32; width * height * 4];
@@ -1972,6 +2003,7 @@ fn render_bucket(
     stats: &Stats,
     (px0, px1, py0, py1): (usize, usize, usize, usize),
     (mx, my): (i64, i64),
+    scratch: &mut Scratch,
 ) -> (Vec<f32>, Vec<f32>) {
     let ns = settings.xsamples * settings.ysamples;
     let samples = Samples::new(
@@ -1990,18 +2022,20 @@ fn render_bucket(
     };
     let n = samples.count();
     let npix = samples.w * samples.h;
+    let mut lists = std::mem::take(&mut scratch.lists);
+    lists.resize_with(npix, Vec::new);
     let mut st = BucketState {
         opaque_z: vec![f32::INFINITY; n],
         pixel_max_z: vec![f32::INFINITY; samples.w * samples.h],
         pixel_min_z: vec![f32::INFINITY; samples.w * samples.h],
         samples,
         region,
-        lists: vec![Vec::new(); npix],
+        lists,
         next_flush: vec![PIXEL_FLUSH_AT as u32; npix],
         sorted_len: vec![0; npix],
         front: f32::NEG_INFINITY,
-        keys: Vec::new(),
-        order: Vec::new(),
+        keys: std::mem::take(&mut scratch.keys),
+        order: std::mem::take(&mut scratch.order),
         settings,
         camera,
         stats,
@@ -2009,7 +2043,7 @@ fn render_bucket(
         acc: vec![Acc::default(); n],
         done: vec![0; npix * ns.div_ceil(64)],
         points: 0,
-        merged: Vec::new(),
+        merged: std::mem::take(&mut scratch.merged),
         merged_head: vec![u32::MAX; npix],
         outline: vec![0; npix],
         grid_serial: 0,
@@ -2020,6 +2054,15 @@ fn render_bucket(
     }
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
+    // Every list is empty now; their buffers serve the next bucket (less
+    // what a dense pixel grew beyond the usual).
+    for l in &mut st.lists {
+        l.shrink_to(4 * PIXEL_FLUSH_AT);
+    }
+    scratch.lists = std::mem::take(&mut st.lists);
+    scratch.keys = std::mem::take(&mut st.keys);
+    scratch.order = std::mem::take(&mut st.order);
+    scratch.merged = std::mem::take(&mut st.merged);
     let values: Vec<SampleValue> =
         st.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }).collect();
 

@@ -114,9 +114,12 @@ impl Surface for Sphere {
     fn eval_lattice(&self, us: &[f32], vs: &[f32], out: &mut Vec<SurfacePoint>) {
         let thetas: Vec<(f32, f32)> = us.iter().map(|&u| (u * self.thetamax).sin_cos()).collect();
         out.clear();
+        out.reserve(us.len() * vs.len());
         for &v in vs {
             let phi = self.phi(v).sin_cos();
-            out.extend(thetas.iter().map(|&theta| self.at(theta, phi)));
+            for &theta in &thetas {
+                out.push(self.at(theta, phi));
+            }
         }
     }
 
