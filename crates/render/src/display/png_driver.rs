@@ -18,18 +18,21 @@ pub(super) fn check_mode(mode: DisplayMode) -> Result<(), DisplayError> {
     }
 }
 
-/// The `"compression"` parameter.
+/// The `"compression"` parameter. The default is the fast deflate: on a
+/// 768x768 frame of glowing stars it writes in a third of the time of the
+/// balanced one (0.10 s against 0.25 s, a serial step after the parallel
+/// render) and its file was no larger (574 KB against 592 KB).
 pub(super) fn compression(params: &ParamList) -> Result<png::Compression, DisplayError> {
     Ok(match string(params, &["compression"])? {
-        None => png::Compression::Balanced,
+        None => png::Compression::Fast,
         Some((_, c)) => match c.as_str() {
-            "default" | "balanced" => png::Compression::Balanced,
-            "fast" => png::Compression::Fast,
+            "default" | "fast" => png::Compression::Fast,
+            "balanced" => png::Compression::Balanced,
             "best" | "high" => png::Compression::High,
             "none" => png::Compression::NoCompression,
             _ => {
                 return Err(DisplayError::Parameter(format!(
-                    "png display: unknown compression \"{c}\"; known: default, fast, best, none"
+                    "png display: unknown compression \"{c}\"; known: default (fast), fast, balanced, best, none"
                 )))
             }
         },
