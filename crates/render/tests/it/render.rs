@@ -109,6 +109,32 @@ fn transparent_layers_composite_per_channel() {
 }
 
 #[test]
+fn layers_composite_per_channel_at_any_sample_count() {
+    // 1, 9 (a partly used lane group) and 81 samples per pixel (two groups
+    // of 64): each channel composites its own opacity, alpha their mean.
+    let o = [0.1f64, 0.2, 0.3];
+    let n = 12;
+    for xs in [1, 3, 9] {
+        let header = HEADER.replace("Format 200 200 1", "Format 48 48 1").replace("PixelSamples 4 4", &format!("PixelSamples {xs} {xs}"));
+        let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nOpacity {} {} {}\n", o[0], o[1], o[2]);
+        for i in 0..n {
+            rib.push_str(&format!("Disk {z} 3 360\n", z = 2.0 + i as f32 * 0.01));
+        }
+        rib.push_str("WorldEnd\n");
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let want: Vec<f64> = o.iter().map(|o| 1.0 - (1.0 - o).powi(n)).collect();
+        for (ch, w) in want.iter().enumerate() {
+            let got = mean(&c.frames[0], ch);
+            assert!((got - w).abs() < 1e-4, "{xs}x{xs} samples, channel {ch}: {got}, expected {w}");
+        }
+        let alpha = mean(&c.frames[0], 3);
+        let w = want.iter().sum::<f64>() / 3.0;
+        assert!((alpha - w).abs() < 1e-4, "{xs}x{xs} samples, alpha {alpha}, expected {w}");
+    }
+}
+
+#[test]
 fn a_grid_leaves_one_point_per_pixel_per_layer() {
     // A disk of one-pixel micropolygons over the whole frame: each touches
     // about four pixels, and those that share a pixel merge into one
