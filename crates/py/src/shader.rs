@@ -144,8 +144,22 @@ fn shade_points<'py>(
     }
     let n = n.unwrap_or(0);
     let grid = grid.max(1);
-    let rows: Vec<(&'static str, &[f32], usize)> =
-        arrays.iter().filter_map(|(g, a, c)| a.as_slice().ok().map(|s| (*g, s, *c))).collect();
+    // Only what the shader or one of its lights reads is gathered: a
+    // shader that never names P (plastic under distant lights) costs no
+    // pass over the P array.
+    let per_point_lights: Vec<&sl::Instance> = light_insts.iter().filter(|l| !l.point_independent()).collect();
+    let read = |name: &str| {
+        let by = |c: &sl::Compiled| c.global(name).is_some();
+        by(&inst.shader)
+            || (name == "Os" && inst.shader.global("Oi").is_some())
+            || (!per_point_lights.is_empty() && name == "P")
+            || per_point_lights.iter().any(|l| by(&l.shader))
+    };
+    let rows: Vec<(&'static str, &[f32], usize)> = arrays
+        .iter()
+        .filter(|(g, _, _)| read(g))
+        .filter_map(|(g, a, c)| a.as_slice().ok().map(|s| (*g, s, *c)))
+        .collect();
     // The results go straight into the numpy arrays returned.
     let ci_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
     let oi_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
@@ -192,6 +206,7 @@ fn shade_points<'py>(
 
 /// Planes (x x x ... y y y ... z z z ...) from rows of `comps` floats
 /// (x y z x y z ...); `planes` holds as many floats as `rows`.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn planes_from_rows(planes: &mut [f32], rows: &[f32], comps: usize) {
     let m = planes.len() / comps.max(1);
     match comps {
@@ -215,6 +230,7 @@ fn planes_from_rows(planes: &mut [f32], rows: &[f32], comps: usize) {
 
 /// Rows of 3 floats from a run's 3 planes (`(planes, width)`; width 1: a
 /// uniform value for every row), or `fill` where the shader has no value.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn rows_from_planes(rows: &mut [f32], planes: Option<(&[f32], usize)>, fill: f32) {
     let m = rows.len() / 3;
     match planes {

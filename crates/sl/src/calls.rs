@@ -171,7 +171,8 @@ fn string(ctx: &Ctx<'_>, r: usize) -> Arc<str> {
 }
 
 /// Runs built-in `f` writing `dst`.
-pub(crate) fn call(ctx: &mut Ctx<'_>, f: Bi, dst: Option<usize>, args: &[u32]) {
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub(crate) fn call<'c>(ctx: &mut Ctx<'c>, f: Bi, dst: Option<usize>, args: &[u32]) {
     // Arguments as usize without a heap allocation for the usual counts.
     let mut small = [0usize; 24];
     let long: Vec<usize>;
@@ -737,7 +738,8 @@ fn transform(ctx: &mut Ctx<'_>, kind: XfKind, form: XfForm, a: &[usize], d: &mut
     }
 }
 
-fn lighting(ctx: &mut Ctx<'_>, f: Bi, a: &[usize], d: &mut [f32], dw: usize) {
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize) {
     let lights = ctx.lights_at_p();
     d.fill(0.0);
     let nv = View::of(ctx, a[0]);

@@ -202,7 +202,8 @@ pub(crate) fn set_v3(d: &mut [f32], w: usize, i: usize, v: Vec3) {
     d[2 * w + i] = v.z;
 }
 
-pub(crate) fn unary(ctx: &mut Ctx<'_>, op: Un, dst: usize, a: usize) {
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub(crate) fn unary<'c>(ctx: &mut Ctx<'c>, op: Un, dst: usize, a: usize) {
     let mut d = std::mem::take(&mut ctx.frame.f[dst]);
     let dw = ctx.frame.w[dst];
     match op {
@@ -234,7 +235,8 @@ pub(crate) fn unary(ctx: &mut Ctx<'_>, op: Un, dst: usize, a: usize) {
     ctx.frame.f[dst] = d;
 }
 
-pub(crate) fn binary(ctx: &mut Ctx<'_>, op: Bin, dst: usize, a: usize, b: usize) {
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub(crate) fn binary<'c>(ctx: &mut Ctx<'c>, op: Bin, dst: usize, a: usize, b: usize) {
     let mut d = std::mem::take(&mut ctx.frame.f[dst]);
     let dw = ctx.frame.w[dst];
     let ac = ctx.shader.regs[a].ty.floats();

@@ -995,6 +995,9 @@ impl<'a> Ctx<'a> {
                 let g = self.g;
                 match g.var("P") {
                     Some(p) => self.lights_for(p, true),
+                    // No P on the grid: lights that do not read it need
+                    // no stand-in (nor a key that changes per grid).
+                    None if self.env.lights.iter().all(Instance::point_independent) => self.lights_for(&[], true),
                     None => self.lights_for(&vec![0.0; 3 * self.n], false),
                 }
             }
