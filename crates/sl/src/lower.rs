@@ -207,6 +207,7 @@ pub fn lower(prog: &Program, def: &ShaderDef, varying_params: &[String]) -> Resu
         }
         let mut code = l.code.pop().unwrap_or_default();
         let keep: HashSet<Reg> = l.globals.iter().map(|g| g.1).chain(params.iter().map(|p| p.reg)).collect();
+        crate::opt::propagate_copies(&mut code, &params, &mut l.regs, &keep);
         crate::opt::remove_dead(&mut code, &mut params, &keep);
         return Ok(Compiled { kind: def.kind, name: def.name.clone(), regs: l.regs, params, globals: l.globals, code });
     }

@@ -1,7 +1,7 @@
-//! IR optimisations: constant folding (called while lowering) and
-//! dead-code removal.
+//! IR optimisations: constant folding (called while lowering), copy
+//! propagation into named variables, and dead-code removal.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use crate::ir::*;
 use crate::lower::ParamInfo;
@@ -146,6 +146,165 @@ pub fn remove_dead(code: &mut Vec<Node>, params: &mut [ParamInfo], keep: &HashSe
         }
         if !changed {
             return;
+        }
+    }
+}
+
+/// How often each register is read and written anywhere in `nodes`
+/// (a call's arguments count as reads: some are outputs).
+fn count_uses(nodes: &[Node], reads: &mut HashMap<Reg, usize>, writes: &mut HashMap<Reg, usize>) {
+    let mut one = HashSet::new();
+    let mut v = Vec::new();
+    let mut visit = |i: &Inst| {
+        v.clear();
+        inst_reads(i, &mut v);
+        for r in &v {
+            *reads.entry(*r).or_default() += 1;
+        }
+        let w = match i {
+            Inst::Move { dst, .. } | Inst::SetElem { arr: dst, .. } => Some(*dst),
+            other => inst_writes(other),
+        };
+        if let Some(w) = w {
+            *writes.entry(w).or_default() += 1;
+        }
+    };
+    Node::visit_insts(nodes, &mut visit);
+    // Registers that control flow reads (conditions, illuminance points).
+    reads_of_nodes(nodes, &mut one);
+    for r in one {
+        *reads.entry(r).or_default() += 1;
+    }
+}
+
+/// The registers the structured nodes themselves read (not their
+/// instructions).
+fn reads_of_nodes(nodes: &[Node], out: &mut HashSet<Reg>) {
+    for n in nodes {
+        match n {
+            Node::Inst(_) | Node::Break(_) | Node::Continue(_) | Node::Return => {}
+            Node::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                out.insert(*cond);
+                reads_of_nodes(then, out);
+                reads_of_nodes(otherwise, out);
+            }
+            Node::Loop {
+                cond_code,
+                cond,
+                body,
+                step,
+            } => {
+                out.extend(cond.iter().copied());
+                reads_of_nodes(cond_code, out);
+                reads_of_nodes(body, out);
+                reads_of_nodes(step, out);
+            }
+            Node::Region(b) => reads_of_nodes(b, out),
+            Node::Illuminance {
+                category,
+                p,
+                axis,
+                angle,
+                body,
+            } => {
+                out.extend(
+                    category
+                        .iter()
+                        .chain([p])
+                        .chain(axis.iter())
+                        .chain(angle.iter())
+                        .copied(),
+                );
+                reads_of_nodes(body, out);
+            }
+            Node::Illuminate {
+                p,
+                axis,
+                angle,
+                body,
+            } => {
+                out.extend(
+                    [p].into_iter()
+                        .chain(axis.iter())
+                        .chain(angle.iter())
+                        .copied(),
+                );
+                reads_of_nodes(body, out);
+            }
+            Node::Solar { axis, angle, body } => {
+                out.extend(axis.iter().chain(angle.iter()).copied());
+                reads_of_nodes(body, out);
+            }
+        }
+    }
+}
+
+/// Whether any instruction or node in `nodes` reads or writes `r`.
+fn mentions(nodes: &[Node], r: Reg) -> bool {
+    let (mut reads, mut writes) = (HashMap::new(), HashMap::new());
+    count_uses(nodes, &mut reads, &mut writes);
+    reads.contains_key(&r) || writes.contains_key(&r)
+}
+
+fn dst_mut(i: &mut Inst) -> Option<&mut Reg> {
+    match i {
+        Inst::Const { dst, .. }
+        | Inst::ConstStr { dst, .. }
+        | Inst::Un { dst, .. }
+        | Inst::Bin { dst, .. }
+        | Inst::Select { dst, .. }
+        | Inst::Elem { dst, .. } => Some(dst),
+        Inst::Call { dst, .. } => dst.as_mut(),
+        Inst::Move { .. } | Inst::SetElem { .. } => None,
+    }
+}
+
+/// Copy propagation at the shader's top level, where every point is
+/// active: `t = f(...); x = t` becomes `x = f(...)` when the temporary
+/// `t` is written and read only there, has `x`'s type and variability,
+/// and `f` does not read `x` (nor is `t` a global or a parameter). (`Nf = faceforward(...)`, `Ci = ...`: each
+/// saves a copy of the whole grid.) Nested blocks are left alone: there a
+/// move writes only the active points.
+pub fn propagate_copies(code: &mut Vec<Node>, params: &[ParamInfo], regs: &mut [RegInfo], keep: &HashSet<Reg>) {
+    let (mut reads, mut writes) = (HashMap::new(), HashMap::new());
+    count_uses(code, &mut reads, &mut writes);
+    for p in params {
+        count_uses(&p.default, &mut reads, &mut writes);
+    }
+    let mut args = Vec::new();
+    let mut k = 1;
+    while k < code.len() {
+        let (head, tail) = code.split_at_mut(k);
+        let (Node::Inst(prev), Node::Inst(Inst::Move { dst, src })) = (&mut head[k - 1], &tail[0]) else {
+            k += 1;
+            continue;
+        };
+        let (dst, t) = (*dst, *src);
+        args.clear();
+        inst_reads(prev, &mut args);
+        let (ti, di) = (&regs[t as usize], &regs[dst as usize]);
+        let fits = !ti.var
+            && !keep.contains(&t)
+            && ti.ty == di.ty
+            && ti.varying == di.varying
+            && reads.get(&t) == Some(&1)
+            && writes.get(&t) == Some(&1)
+            && !args.contains(&dst);
+        match dst_mut(prev) {
+            Some(d) if fits && *d == t => {
+                *d = dst;
+                code.remove(k);
+                // Written whole before anything reads it: no need to
+                // start zeroed.
+                if !keep.contains(&dst) && !mentions(&code[..k - 1], dst) {
+                    regs[dst as usize].zero = false;
+                }
+            }
+            _ => k += 1,
         }
     }
 }

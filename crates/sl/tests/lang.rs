@@ -180,3 +180,31 @@ fn gather_without_a_ray_tracer_runs_its_else_branch() {
         Ci = misses; }";
     assert_eq!(&shade(src, &[], &g, &[], "Ci")[..2], &[1.0, 1.0]);
 }
+
+/// Copy propagation: top-level `x = expr` computes straight into `x`
+/// (no whole-grid copy), except where `expr` reads `x` itself or where
+/// the assignment is under a varying condition (only some points move).
+#[test]
+fn top_level_assignments_need_no_copy() {
+    let moves = |src: &str| {
+        let c = compiled(src);
+        let mut n = 0;
+        sl::ir::Node::visit_insts(&c.code, &mut |i| {
+            n += usize::from(matches!(i, sl::ir::Inst::Move { .. }))
+        });
+        n
+    };
+    let src = "surface t() { normal Nf = faceforward(normalize(N), I); color c = Cs * 2; \
+               c = c * s; Oi = Os; if (s > 0.5) Nf = -Nf; Ci = c * (Nf . N) + 1; }";
+    // Left: c = c * s (reads c), Oi = Os (a global), Nf = -Nf (masked).
+    assert_eq!(moves(src), 3);
+    let g = row(4);
+    let ci = shade(src, &[], &g, &[], "Ci");
+    // N = -z and I = P (z = 1): I . N < 0, so faceforward keeps N and
+    // N_f . N = 1, except where s > 0.5 negated N_f.
+    let want: Vec<f32> = (0..4)
+        .map(|i| i as f32 / 3.0)
+        .map(|s| 2.0 * s * if s > 0.5 { -1.0 } else { 1.0 } + 1.0)
+        .collect();
+    close(&ci[..4], &want, 1e-6);
+}
