@@ -179,6 +179,11 @@ fn shade_points<'py>(
                 q.resize(m * comps, 0.0);
                 planes_from_rows(q, &data[a * comps..(a + m) * comps], *comps);
             }
+            // While this chunk computes, memory brings in the next one
+            // (the chunk a worker most likely takes next).
+            for (_, data, comps) in &rows {
+                prefetch(data.get((a + m) * comps..((a + 2 * m) * comps).min(data.len())).unwrap_or(&[]));
+            }
             g.set_uniform("du", vec![1.0 / m.max(2) as f32]);
             g.set_uniform("dv", vec![0.0]);
             let env = sl::Env { services: &sl::NoServices, lights: &light_insts, peers: &[] };
@@ -202,6 +207,22 @@ fn shade_points<'py>(
     d.set_item("Ci", ci_arr)?;
     d.set_item("Oi", oi_arr)?;
     Ok(d)
+}
+
+/// Asks the CPU to bring `data` into its caches (a hint).
+#[allow(unsafe_code)]
+fn prefetch(data: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    for line in data.chunks(16) {
+        // SAFETY: `_mm_prefetch` is unsafe only for the SSE target
+        // feature it names, and SSE is part of every x86_64 CPU (the
+        // baseline this crate is built for). A prefetch is a hint: it
+        // never faults, reads nothing into registers and writes nothing,
+        // and the address is inside a live slice anyway.
+        unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(line.as_ptr().cast()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
 }
 
 /// Planes (x x x ... y y y ... z z z ...) from rows of `comps` floats

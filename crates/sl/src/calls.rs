@@ -741,10 +741,11 @@ fn transform(ctx: &mut Ctx<'_>, kind: XfKind, form: XfForm, a: &[usize], d: &mut
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize) {
     let lights = ctx.lights_at_p();
-    d.fill(0.0);
+    // The first light's loop writes `d`; later ones add to it.
+    let mut first = true;
     let nv = View::of(ctx, a[0]);
     let (vv, kv) = if f == Bi::Diffuse { (nv, nv) } else { (View::of(ctx, a[1]), View::of(ctx, a[2])) };
-    let o = Out3::of(d, dw);
+    let mut o = Out3::of(d, dw);
     for l in lights.iter().filter(|l| !l.ambient) {
         let (lx, ly, lz) = (&l.ln[..dw], &l.ln[l.n..l.n + dw], &l.ln[2 * l.n..2 * l.n + dw]);
         let (cx, cy, cz) = (&l.cl[..dw], &l.cl[l.n..l.n + dw], &l.cl[2 * l.n..2 * l.n + dw]);
@@ -758,12 +759,11 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
             let ld = lx.iter().zip(ly).zip(lz).map(|((x, y), z)| (*x, *y, *z));
             let cl = cx.iter().zip(cy).zip(cz).map(|((x, y), z)| (*x, *y, *z));
             let out = o.x.iter_mut().zip(o.y.iter_mut()).zip(o.z.iter_mut());
+            let keep = if std::mem::take(&mut first) { 0.0 } else { 1.0 };
             if f == Bi::Diffuse {
                 for ((((ox, oy), oz), (nx, ny, nz)), ((lx, ly, lz), (cx, cy, cz))) in out.zip(n).zip(ld.zip(cl)) {
                     let k = (nx * lx + ny * ly + nz * lz).max(0.0);
-                    *ox += cx * k;
-                    *oy += cy * k;
-                    *oz += cz * k;
+                    (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
                 }
             } else {
                 let inv_rough = 1.0 / kv.f(0).max(1e-4);
@@ -776,12 +776,13 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
                     let c = (nx * hx + ny * hy + nz * hz) * inv_length_or_zero(hx, hy, hz);
                     let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough);
                     let k = if cosl > 0.0 && c > 0.0 { p } else { 0.0 };
-                    *ox += cx * k;
-                    *oy += cy * k;
-                    *oz += cz * k;
+                    (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
                 }
             }
             continue;
+        }
+        if std::mem::take(&mut first) {
+            o.fill(0.0);
         }
         for i in 0..dw {
             let ld = Vec3::new(lx[i], ly[i], lz[i]);
@@ -816,6 +817,20 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
             o.y[i] += cy[i] * k;
             o.z[i] += cz[i] * k;
         }
+    }
+    if first {
+        o.fill(0.0);
+    }
+}
+
+/// `acc + v` where `keep` is 1, `v` where it is 0, whatever `acc` holds
+/// (a recycled buffer may hold anything, NaN included).
+#[inline(always)]
+fn add_to(acc: f32, keep: f32, v: f32) -> f32 {
+    if keep == 0.0 {
+        v
+    } else {
+        acc + v
     }
 }
 

@@ -137,6 +137,13 @@ impl<'d> Out3<'d> {
         Out3 { x, y, z: &mut z[..w] }
     }
 
+    /// Sets every point to `v`.
+    pub(crate) fn fill(&mut self, v: f32) {
+        self.x.fill(v);
+        self.y.fill(v);
+        self.z.fill(v);
+    }
+
     #[inline(always)]
     pub(crate) fn set(&mut self, i: usize, v: Vec3) {
         self.x[i] = v.x;
