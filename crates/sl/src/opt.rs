@@ -266,7 +266,8 @@ fn dst_mut(i: &mut Inst) -> Option<&mut Reg> {
 /// Copy propagation at the shader's top level, where every point is
 /// active: `t = f(...); x = t` becomes `x = f(...)` when the temporary
 /// `t` is written and read only there, has `x`'s type and variability,
-/// and `f` does not read `x` (nor is `t` a global or a parameter). (`Nf = faceforward(...)`, `Ci = ...`: each
+/// and `f` does not read `x` (nor is `t` a global or a parameter, nor
+/// `f` a call when `x` is a global). (`Nf = faceforward(...)`, `Ci = ...`: each
 /// saves a copy of the whole grid.) Nested blocks are left alone: there a
 /// move writes only the active points.
 pub fn propagate_copies(code: &mut Vec<Node>, params: &[ParamInfo], regs: &mut [RegInfo], keep: &HashSet<Reg>) {
@@ -293,7 +294,11 @@ pub fn propagate_copies(code: &mut Vec<Node>, params: &[ParamInfo], regs: &mut [
             && ti.varying == di.varying
             && reads.get(&t) == Some(&1)
             && writes.get(&t) == Some(&1)
-            && !args.contains(&dst);
+            && !args.contains(&dst)
+            // Some built-ins read globals they are not given (calculatenormal
+            // falls back on N, the lighting functions read P): a call never
+            // writes a global directly.
+            && !(keep.contains(&dst) && matches!(prev, Inst::Call { .. }));
         match dst_mut(prev) {
             Some(d) if fits && *d == t => {
                 *d = dst;

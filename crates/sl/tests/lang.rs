@@ -208,3 +208,18 @@ fn top_level_assignments_need_no_copy() {
         .collect();
     close(&ci[..4], &want, 1e-6);
 }
+
+/// `N = calculatenormal(P)` where P has no derivatives (points with no
+/// neighbours) keeps the surface's own N, which the call reads though it
+/// is not an argument: the assignment must not compute into N directly.
+#[test]
+fn calculatenormal_without_derivatives_keeps_n() {
+    let mut g = row(4);
+    g.connected = false;
+    let src = "displacement d() { P = P + N * 0.1; N = calculatenormal(P); }";
+    let c = compiled(src);
+    let (inst, _) = sl::Instance::new(c.clone(), &[], glam::Mat4::IDENTITY);
+    let env = sl::Env { services: &sl::NoServices, lights: &[], peers: &[] };
+    let n = sl::run(&inst, &g, &env).global(&c, "N").expect("N is used");
+    close(&n, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, -1.0, -1.0, -1.0], 1e-6);
+}
