@@ -280,6 +280,24 @@ def test_glow_spreads_faint_light_around_each_star(tmp_path):
     assert lum[y, x + 16 :].max() == 0
 
 
+def test_tiny_stars_shade_with_their_own_shaders(tmp_path, capfd):
+    # Stars far below a pixel: the prominence's displacement has no
+    # derivatives there and keeps the sphere's own normal. No shader may
+    # fail on such grids (the renderer would fall back to its default
+    # surface and say so on stderr).
+    pos = np.array([[0, 0, 0], [6, 2, 3], [-7, -3, -2]], float)
+    look = StarLook(lod_pixels=0.0)
+    _, rgba = _render(tmp_path, _stars(pos, radius=0.01), look)
+    err = capfd.readouterr().err
+    assert "failed" not in err, err
+    assert "panicked" not in err, err
+    lum = rgba[..., :3].sum(axis=2)
+    xy, _ = CAM.project(pos, (96, 80))
+    for x, y in xy.astype(int):
+        # Each star's glow (25 r: about a pixel) still lights its pixel.
+        assert lum[y - 1 : y + 2, x - 1 : x + 2].max() > 0
+
+
 def test_stars_outside_the_view_are_left_out(tmp_path):
     pos = np.array([[0, 0, 0], [0, -60, 12], [500, 0, 0]], float)  # centre, behind, far aside
     fw = FrameWriter(tmp_path, StarLook(), RenderSettings(resolution=(64, 64)))
