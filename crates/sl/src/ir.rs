@@ -171,3 +171,18 @@ pub fn inst_writes(i: &Inst) -> Option<Reg> {
         Inst::Move { .. } | Inst::SetElem { .. } => None,
     }
 }
+
+/// The register an instruction writes, as [`inst_writes`] finds it, to
+/// change it (copy propagation).
+pub fn inst_dst_mut(i: &mut Inst) -> Option<&mut Reg> {
+    match i {
+        Inst::Const { dst, .. }
+        | Inst::ConstStr { dst, .. }
+        | Inst::Un { dst, .. }
+        | Inst::Bin { dst, .. }
+        | Inst::Select { dst, .. }
+        | Inst::Elem { dst, .. } => Some(dst),
+        Inst::Call { dst, .. } => dst.as_mut(),
+        Inst::Move { .. } | Inst::SetElem { .. } => None,
+    }
+}

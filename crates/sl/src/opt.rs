@@ -62,40 +62,12 @@ fn has_effect(i: &Inst) -> bool {
 
 fn reads(nodes: &[Node], out: &mut HashSet<Reg>) {
     let mut v = Vec::new();
-    for n in nodes {
-        match n {
-            Node::Inst(i) => {
-                v.clear();
-                inst_reads(i, &mut v);
-                out.extend(v.iter().copied());
-            }
-            Node::If { cond, then, otherwise } => {
-                out.insert(*cond);
-                reads(then, out);
-                reads(otherwise, out);
-            }
-            Node::Loop { cond_code, cond, body, step } => {
-                out.extend(cond.iter().copied());
-                reads(cond_code, out);
-                reads(body, out);
-                reads(step, out);
-            }
-            Node::Region(b) => reads(b, out),
-            Node::Illuminance { category, p, axis, angle, body } => {
-                out.extend(category.iter().chain([p]).chain(axis.iter()).chain(angle.iter()).copied());
-                reads(body, out);
-            }
-            Node::Illuminate { p, axis, angle, body } => {
-                out.extend([p].into_iter().chain(axis.iter()).chain(angle.iter()).copied());
-                reads(body, out);
-            }
-            Node::Solar { axis, angle, body } => {
-                out.extend(axis.iter().chain(angle.iter()).copied());
-                reads(body, out);
-            }
-            Node::Break(_) | Node::Continue(_) | Node::Return => {}
-        }
-    }
+    Node::visit_insts(nodes, &mut |i| {
+        v.clear();
+        inst_reads(i, &mut v);
+        out.extend(v.iter().copied());
+    });
+    reads_of_nodes(nodes, out);
 }
 
 fn sweep(nodes: &mut Vec<Node>, live: &HashSet<Reg>, keep: &HashSet<Reg>) -> bool {
@@ -250,19 +222,6 @@ fn mentions(nodes: &[Node], r: Reg) -> bool {
     reads.contains_key(&r) || writes.contains_key(&r)
 }
 
-fn dst_mut(i: &mut Inst) -> Option<&mut Reg> {
-    match i {
-        Inst::Const { dst, .. }
-        | Inst::ConstStr { dst, .. }
-        | Inst::Un { dst, .. }
-        | Inst::Bin { dst, .. }
-        | Inst::Select { dst, .. }
-        | Inst::Elem { dst, .. } => Some(dst),
-        Inst::Call { dst, .. } => dst.as_mut(),
-        Inst::Move { .. } | Inst::SetElem { .. } => None,
-    }
-}
-
 /// Copy propagation at the shader's top level, where every point is
 /// active: `t = f(...); x = t` becomes `x = f(...)` when the temporary
 /// `t` is written and read only there, has `x`'s type and variability,
@@ -299,7 +258,7 @@ pub fn propagate_copies(code: &mut Vec<Node>, params: &[ParamInfo], regs: &mut [
             // falls back on N, the lighting functions read P): a call never
             // writes a global directly.
             && !(keep.contains(&dst) && matches!(prev, Inst::Call { .. }));
-        match dst_mut(prev) {
+        match inst_dst_mut(prev) {
             Some(d) if fits && *d == t => {
                 *d = dst;
                 code.remove(k);
