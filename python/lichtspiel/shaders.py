@@ -75,7 +75,7 @@ def shade(
     globals: Mapping[str, npt.ArrayLike],
     params: Mapping[str, ParamValue] | None = None,
     lights: Sequence[tuple[str, Mapping[str, ParamValue] | None]] = (),
-    grid: int = 1024,
+    grid: int = 2048,
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float32]]:
     """Run a surface shader over points given as numpy arrays.

@@ -91,7 +91,7 @@ fn find_shader(name: &str) -> PyResult<std::sync::Arc<sl::Compiled>> {
 /// rows of `grid` points on `threads` threads (0: all cores), with the
 /// given lights; returns "Ci" and "Oi" as (n, 3) float32 arrays.
 #[pyfunction]
-#[pyo3(signature = (shader, globals, params = None, lights = Vec::new(), grid = 1024, threads = 0))]
+#[pyo3(signature = (shader, globals, params = None, lights = Vec::new(), grid = 2048, threads = 0))]
 fn shade_points<'py>(
     py: Python<'py>,
     shader: &str,

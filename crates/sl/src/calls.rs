@@ -767,6 +767,8 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
                 }
             } else {
                 let inv_rough = 1.0 / kv.f(0).max(1e-4);
+                // A constant per compiled copy of this function.
+                let fma = multiversion::target::target_cfg_f!(target_feature = "fma");
                 let v = vx.iter().zip(vy).zip(vz).map(|((x, y), z)| (*x, *y, *z));
                 for ((((ox, oy), oz), ((nx, ny, nz), (vx, vy, vz))), ((lx, ly, lz), (cx, cy, cz))) in
                     out.zip(n.zip(v)).zip(ld.zip(cl))
@@ -774,7 +776,7 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
                     let cosl = nx * lx + ny * ly + nz * lz;
                     let (hx, hy, hz) = (lx + vx, ly + vy, lz + vz);
                     let c = (nx * hx + ny * hy + nz * hz) * inv_length_or_zero(hx, hy, hz);
-                    let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough);
+                    let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough, fma);
                     let k = if cosl > 0.0 && c > 0.0 { p } else { 0.0 };
                     (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
                 }

@@ -89,13 +89,29 @@ pub(crate) fn normalize_or_zero3(x: f32, y: f32, z: f32) -> (f32, f32, f32) {
     }
 }
 
+/// `a * b + c`, fused where `fma` (a constant of the caller: true only in
+/// code compiled for FMA, where it is one instruction; elsewhere
+/// `mul_add` would be a library call).
+#[inline(always)]
+fn madd(a: f32, b: f32, c: f32, fma: bool) -> f32 {
+    if fma {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// `x^y` for `x` in (0, 1] and `y` >= 0, the specular lobe's power, as
 /// `exp2(y log2 x)` with polynomials: relative error about 1e-6, inline
 /// and without branches so the lighting loops vectorize (libm's `powf` is
 /// a call per point). Other arguments give unspecified results; callers
 /// select them away.
+///
+/// With `fma` (a constant of the caller: true only in code compiled for
+/// FMA) the polynomials run in fused multiply-adds; the result may differ
+/// in the last bits.
 #[inline(always)]
-pub(crate) fn pow_unit(x: f32, y: f32) -> f32 {
+pub(crate) fn pow_unit(x: f32, y: f32, fma: bool) -> f32 {
     // log2 x: x = m 2^e with m in [sqrt(1/2), sqrt(2)); log2 m from the
     // series of atanh in t = (m - 1) / (m + 1), |t| <= 0.172.
     let bits = x.to_bits();
@@ -107,7 +123,8 @@ pub(crate) fn pow_unit(x: f32, y: f32) -> f32 {
     }
     let t = (m - 1.0) / (m + 1.0);
     let t2 = t * t;
-    let series = t * (2.0 + t2 * (2.0 / 3.0 + t2 * (2.0 / 5.0 + t2 * (2.0 / 7.0 + t2 * (2.0 / 9.0)))));
+    let h = |acc: f32, k: f32| madd(t2, acc, k, fma);
+    let series = t * h(h(h(h(2.0 / 9.0, 2.0 / 7.0), 2.0 / 5.0), 2.0 / 3.0), 2.0);
     let l = e as f32 + series * std::f32::consts::LOG2_E;
     // exp2 of y l = n + f, f in [-1/2, 1/2]: Taylor series of e^(f ln 2).
     let v = (y * l).clamp(-126.0, 127.0);
@@ -118,7 +135,8 @@ pub(crate) fn pow_unit(x: f32, y: f32) -> f32 {
     let n = r - 12_582_912.0;
     let ni = (r.to_bits() as i32).wrapping_sub(0x4b40_0000);
     let f = (v - n) * std::f32::consts::LN_2;
-    let p = 1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f * (1.0 / 720.0 + f * (1.0 / 5040.0)))))));
+    let g = |acc: f32, k: f32| madd(f, acc, k, fma);
+    let p = g(g(g(g(g(g(g(1.0 / 5040.0, 1.0 / 720.0), 1.0 / 120.0), 1.0 / 24.0), 1.0 / 6.0), 0.5), 1.0), 1.0);
     p * f32::from_bits((ni.wrapping_add(127) as u32) << 23)
 }
 
@@ -347,8 +365,10 @@ mod tests {
         for i in 0..=2000 {
             let x = (i as f32 / 2000.0).max(1e-30);
             for y in [0.0f32, 0.5, 1.0, 4.0, 10.0, 37.5, 400.0] {
-                let (got, want) = (pow_unit(x, y), x.powf(y));
-                assert!((got - want).abs() <= 1e-5 * want + 1e-37, "{x}^{y}: {got} vs {want}");
+                for fma in [false, true] {
+                    let (got, want) = (pow_unit(x, y, fma), x.powf(y));
+                    assert!((got - want).abs() <= 1e-5 * want + 1e-37, "{x}^{y} (fma {fma}): {got} vs {want}");
+                }
             }
         }
     }
