@@ -127,6 +127,10 @@ pub struct FrameSpaces {
     pub texture_dirs: Vec<PathBuf>,
     /// Shader messages already printed (each is printed once).
     printed: Mutex<HashSet<String>>,
+    /// Shaders whose run faulted on some grid (an internal error: those
+    /// grids got the default surface), each named once, for the frame to
+    /// report through the error handler.
+    faults: Mutex<Vec<String>>,
 }
 
 impl FrameSpaces {
@@ -137,7 +141,13 @@ impl FrameSpaces {
         textures: Arc<TextureCache>,
         texture_dirs: Vec<PathBuf>,
     ) -> Self {
-        FrameSpaces { spaces, clipping, textures, texture_dirs, printed: Mutex::new(HashSet::new()) }
+        FrameSpaces { spaces, clipping, textures, texture_dirs, printed: Mutex::new(HashSet::new()), faults: Mutex::new(Vec::new()) }
+    }
+
+    /// The shaders that faulted during the frame (see [`shade_grid`]),
+    /// in the order they first did; empties the list.
+    pub fn take_faults(&self) -> Vec<String> {
+        std::mem::take(&mut *self.faults.lock().unwrap_or_else(|e| e.into_inner()))
     }
 }
 
@@ -373,7 +383,13 @@ pub fn shade_grid(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
         Ok(s) => s,
         Err(_) => {
             let services = PrimServices { frame: job.frame, camera_from_object: job.camera_from_object, attrs: job.attrs };
-            services.message(&format!("shader {} failed on a grid; shaded with the default surface", job.shaders.surface.shader.name));
+            {
+                let mut faults = job.frame.faults.lock().unwrap_or_else(|e| e.into_inner());
+                let name = &job.shaders.surface.shader.name;
+                if !faults.iter().any(|f| f == name) {
+                    faults.push(name.clone());
+                }
+            }
             let fb = Shaders::fallback();
             let g = globals(grid, job.flip);
             let env = Env { services: &services, lights: &[], peers: &[] };

@@ -1250,6 +1250,9 @@ impl<'s> Renderer<'s> {
             crate::shading::run_imager(&inst, &mut image, &frame_spaces);
         }
         self.report_delayed_errors();
+        for name in frame_spaces.take_faults() {
+            self.error(None, "WorldEnd", format!("internal error: shader {name} failed on some grids; they were shaded with the default surface"));
+        }
         if self.config.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed)) {
             self.aborted = true;
             return;
