@@ -390,7 +390,9 @@ def main() -> None:
     nrm = d.copy()
     cs = rng.uniform(0.2, 1, size=(n, 3)).astype(np.float32)
     light_to = np.array([0.3, -0.5, 1.0], np.float32)
-    g = {"P": p, "I": p, "N": nrm, "Cs": cs, "Os": np.ones_like(cs)}
+    # The same inputs as numpy's: P, N, Cs (I is P, the eye at the origin;
+    # Os is 1, opaque: both the defaults).
+    g = {"P": p, "N": nrm, "Cs": cs}
     lights = [("distantlight", {"to": light_to.tolist()}), ("ambientlight", {"intensity": 0.1})]
 
     print(f"{n} points, {args.threads} threads (numpy uses its own, mostly one core)")

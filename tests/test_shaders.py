@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lichtspiel import shaders
@@ -129,3 +130,63 @@ def test_txmake_builds_levels(tmp_path: Path) -> None:
     )
     assert out.returncode == 1
     assert "Traceback" not in out.stderr
+
+
+def _plastic_reference(p, n, cs, light_to, ka=1.0, kd=0.5, ks=0.5, rough=0.1, amb=0.1):
+    """RISpec's plastic under one distant light and an ambient one, in numpy."""
+    nn = n / np.linalg.norm(n, axis=1, keepdims=True)
+    nf = np.where((nn * p).sum(1, keepdims=True) > 0, -nn, nn)
+    v = -p / np.linalg.norm(p, axis=1, keepdims=True)
+    ldir = -light_to / np.linalg.norm(light_to)
+    cosl = nf @ ldir
+    h = ldir[None, :] + v
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    spec = np.where(cosl > 0, np.maximum((nf * h).sum(1), 0) ** (1 / rough), 0)
+    diff = np.where(cosl > 0, cosl, 0)
+    return cs * (ka * amb + kd * diff[:, None]) + ks * spec[:, None]
+
+
+def _points(n: int = 5000):
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(n, 3)).astype(np.float32)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    p = (d + np.array([0, 0, 5], np.float32)).astype(np.float32)
+    cs = rng.uniform(0.2, 1, size=(n, 3)).astype(np.float32)
+    return p, d, cs
+
+
+LIGHTS = [("distantlight", {"to": [0.3, -0.5, 1.0]}), ("ambientlight", {"intensity": 0.1})]
+
+
+@pytest.mark.parametrize("grid", [1, 256, 2048, 100000])
+def test_shade_plastic_matches_the_closed_form(grid: int) -> None:
+    p, n, cs = _points()
+    out = shaders.shade("plastic", {"P": p, "I": p, "N": n, "Cs": cs}, lights=LIGHTS, grid=grid)
+    want = _plastic_reference(p, n, cs, np.array([0.3, -0.5, 1.0]))
+    assert out["Ci"].shape == (len(p), 3)
+    assert np.abs(out["Ci"] - want).max() < 2e-5
+    # Os not given: opaque.
+    assert (out["Oi"] == 1).all()
+
+
+def test_shade_takes_i_from_p_and_ignores_globals_it_does_not_read() -> None:
+    p, n, cs = _points(3000)
+    given = shaders.shade("plastic", {"P": p, "I": p, "N": n, "Cs": cs}, lights=LIGHTS)
+    implied = shaders.shade("plastic", {"P": p, "N": n, "Cs": cs}, lights=LIGHTS)
+    assert np.array_equal(given["Ci"], implied["Ci"])
+    # Plastic under distant lights never reads P (given I): any P will do.
+    other = shaders.shade("plastic", {"P": -p, "I": p, "N": n, "Cs": cs}, lights=LIGHTS)
+    assert np.array_equal(given["Ci"], other["Ci"])
+    # Os is read (Oi = Os): half-transparent points are half as bright.
+    os_ = np.full_like(cs, 0.5)
+    half = shaders.shade("plastic", {"I": p, "N": n, "Cs": cs, "Os": os_}, lights=LIGHTS)
+    assert np.allclose(half["Ci"], 0.5 * given["Ci"], rtol=1e-6, atol=1e-7)
+    assert (half["Oi"] == 0.5).all()
+
+
+def test_shade_reports_bad_globals() -> None:
+    p, n, _ = _points(10)
+    with pytest.raises((ValueError, LichtspielError), match="not a shader global"):
+        shaders.shade("plastic", {"P": p, "Q": p})
+    with pytest.raises((ValueError, LichtspielError), match="same number of points"):
+        shaders.shade("plastic", {"P": p, "N": n[:5]})

@@ -82,8 +82,10 @@ def shade(
 
     ``shader`` is a shipped shader's name or a ``.sl`` file. ``globals`` maps
     shader globals to arrays: ``(n, 3)`` for P, N, I, Cs, Os ...; ``(n,)``
-    for s, t, u, v. Points are shaded in rows of ``grid`` on ``threads``
-    threads (0: all cores). Returns ``{"Ci": (n, 3), "Oi": (n, 3)}``.
+    for s, t, u, v. Without I the eye is at the origin (``I = P``, as in
+    camera space); Cs and Os default to 1. Points are shaded in rows of
+    ``grid`` on ``threads`` threads (0: all cores). Returns
+    ``{"Ci": (n, 3), "Oi": (n, 3)}``.
 
     >>> import numpy as np
     >>> p = np.array([[0, 0, 1]], np.float32)

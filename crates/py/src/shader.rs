@@ -87,8 +87,9 @@ fn find_shader(name: &str) -> PyResult<std::sync::Arc<sl::Compiled>> {
 }
 
 /// Runs a surface shader over `n` points given as numpy arrays (globals
-/// "P", "N", "I", "Cs", "Os" as (n, 3), "s", "t", "u", "v" as (n,)), in
-/// rows of `grid` points on `threads` threads (0: all cores), with the
+/// "P", "N", "I", "Cs", "Os" as (n, 3), "s", "t", "u", "v" as (n,); I
+/// defaults to P, the eye at the origin; Cs and Os to 1), in rows of
+/// `grid` points on `threads` threads (0: all cores), with the
 /// given lights; returns "Ci" and "Oi" as (n, 3) float32 arrays.
 #[pyfunction]
 #[pyo3(signature = (shader, globals, params = None, lights = Vec::new(), grid = 2048, threads = 0))]
@@ -155,11 +156,18 @@ fn shade_points<'py>(
             || (!per_point_lights.is_empty() && name == "P")
             || per_point_lights.iter().any(|l| by(&l.shader))
     };
-    let rows: Vec<(&'static str, &[f32], usize)> = arrays
+    let mut rows: Vec<(&'static str, &[f32], usize)> = arrays
         .iter()
         .filter(|(g, _, _)| read(g))
         .filter_map(|(g, a, c)| a.as_slice().ok().map(|s| (*g, s, *c)))
         .collect();
+    // Without an I, the eye is at the origin (camera space): I = P. The
+    // P rows are gathered twice, the second time from the cache.
+    if !rows.iter().any(|r| r.0 == "I") && read("I") {
+        if let Some(p) = arrays.iter().find(|a| a.0 == "P").and_then(|a| a.1.as_slice().ok()) {
+            rows.push(("I", p, 3));
+        }
+    }
     // The results go straight into the numpy arrays returned.
     let ci_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
     let oi_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
