@@ -755,30 +755,27 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
         if let (Some((nx, ny, nz)), Some((vx, vy, vz)), true, Bi::Diffuse | Bi::Specular) =
             (nv.planes(dw), vv.planes(dw), uniform_k, f)
         {
-            let n = nx.iter().zip(ny).zip(nz).map(|((x, y), z)| (*x, *y, *z));
-            let ld = lx.iter().zip(ly).zip(lz).map(|((x, y), z)| (*x, *y, *z));
-            let cl = cx.iter().zip(cy).zip(cz).map(|((x, y), z)| (*x, *y, *z));
-            let out = o.x.iter_mut().zip(o.y.iter_mut()).zip(o.z.iter_mut());
+            let n = || nx.iter().zip(ny).zip(nz).map(|((x, y), z)| (*x, *y, *z));
             let keep = if std::mem::take(&mut first) { 0.0 } else { 1.0 };
+            // A distant light's L and Cl are the same at every point: as
+            // scalars the loop reads three planes fewer, and six registers
+            // hold them.
+            let splat = |x: &[f32], y: &[f32], z: &[f32]| std::iter::repeat((x[0], y[0], z[0]));
             if f == Bi::Diffuse {
-                for ((((ox, oy), oz), (nx, ny, nz)), ((lx, ly, lz), (cx, cy, cz))) in out.zip(n).zip(ld.zip(cl)) {
-                    let k = (nx * lx + ny * ly + nz * lz).max(0.0);
-                    (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
+                if l.uniform && dw > 0 {
+                    diffuse_loop(&mut o, n(), splat(lx, ly, lz), splat(cx, cy, cz), keep);
+                } else {
+                    diffuse_loop(&mut o, n(), triples(lx, ly, lz), triples(cx, cy, cz), keep);
                 }
             } else {
                 let inv_rough = 1.0 / kv.f(0).max(1e-4);
                 // A constant per compiled copy of this function.
                 let fma = multiversion::target::target_cfg_f!(target_feature = "fma");
                 let v = vx.iter().zip(vy).zip(vz).map(|((x, y), z)| (*x, *y, *z));
-                for ((((ox, oy), oz), ((nx, ny, nz), (vx, vy, vz))), ((lx, ly, lz), (cx, cy, cz))) in
-                    out.zip(n.zip(v)).zip(ld.zip(cl))
-                {
-                    let cosl = nx * lx + ny * ly + nz * lz;
-                    let (hx, hy, hz) = (lx + vx, ly + vy, lz + vz);
-                    let c = (nx * hx + ny * hy + nz * hz) * inv_length_or_zero(hx, hy, hz);
-                    let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough, fma);
-                    let k = if cosl > 0.0 && c > 0.0 { p } else { 0.0 };
-                    (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
+                if l.uniform && dw > 0 {
+                    specular_loop(&mut o, n().zip(v), splat(lx, ly, lz), splat(cx, cy, cz), keep, inv_rough, fma);
+                } else {
+                    specular_loop(&mut o, n().zip(v), triples(lx, ly, lz), triples(cx, cy, cz), keep, inv_rough, fma);
                 }
             }
             continue;
@@ -822,6 +819,47 @@ fn lighting<'c>(ctx: &mut Ctx<'c>, f: Bi, a: &[usize], d: &mut [f32], dw: usize)
     }
     if first {
         o.fill(0.0);
+    }
+}
+
+type Triple = (f32, f32, f32);
+
+/// The points of three planes.
+#[inline(always)]
+fn triples<'a>(x: &'a [f32], y: &'a [f32], z: &'a [f32]) -> impl Iterator<Item = Triple> + 'a {
+    x.iter().zip(y).zip(z).map(|((x, y), z)| (*x, *y, *z))
+}
+
+/// `o += Cl max(N . L, 0)` (or `=` where `keep` is 0) over the points.
+#[inline(always)]
+fn diffuse_loop(o: &mut Out3<'_>, n: impl Iterator<Item = Triple>, ld: impl Iterator<Item = Triple>, cl: impl Iterator<Item = Triple>, keep: f32) {
+    let out = o.x.iter_mut().zip(o.y.iter_mut()).zip(o.z.iter_mut());
+    for ((((ox, oy), oz), (nx, ny, nz)), ((lx, ly, lz), (cx, cy, cz))) in out.zip(n).zip(ld.zip(cl)) {
+        let k = (nx * lx + ny * ly + nz * lz).max(0.0);
+        (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
+    }
+}
+
+/// `o += Cl (N . H)^(1/roughness)` where lit (or `=` where `keep` is 0)
+/// over the points (`nv`: N and V).
+#[inline(always)]
+fn specular_loop(
+    o: &mut Out3<'_>,
+    nv: impl Iterator<Item = (Triple, Triple)>,
+    ld: impl Iterator<Item = Triple>,
+    cl: impl Iterator<Item = Triple>,
+    keep: f32,
+    inv_rough: f32,
+    fma: bool,
+) {
+    let out = o.x.iter_mut().zip(o.y.iter_mut()).zip(o.z.iter_mut());
+    for ((((ox, oy), oz), ((nx, ny, nz), (vx, vy, vz))), ((lx, ly, lz), (cx, cy, cz))) in out.zip(nv).zip(ld.zip(cl)) {
+        let cosl = nx * lx + ny * ly + nz * lz;
+        let (hx, hy, hz) = (lx + vx, ly + vy, lz + vz);
+        let c = (nx * hx + ny * hy + nz * hz) * inv_length_or_zero(hx, hy, hz);
+        let p = pow_unit(c.clamp(f32::MIN_POSITIVE, 1.0), inv_rough, fma);
+        let k = if cosl > 0.0 && c > 0.0 { p } else { 0.0 };
+        (*ox, *oy, *oz) = (add_to(*ox, keep, cx * k), add_to(*oy, keep, cy * k), add_to(*oz, keep, cz * k));
     }
 }
 

@@ -287,6 +287,9 @@ pub struct LightResult {
     pub frame: Frame,
     /// Index of the light in the list.
     pub index: usize,
+    /// Whether every point has the same values (a point-independent
+    /// light broadcast): the lighting loops read them as scalars.
+    pub uniform: bool,
 }
 
 impl LightResult {
@@ -312,6 +315,7 @@ impl LightResult {
             lit: vec![self.lit.first().copied().unwrap_or(false); n],
             frame,
             index,
+            uniform: true,
         }
     }
 }
@@ -350,7 +354,7 @@ fn light_result(light: &Instance, g: &Globals, services: &dyn Services, n: usize
         ln[n + i] = v.y;
         ln[2 * n + i] = v.z;
     }
-    LightResult { ambient, l, ln, n, cl, ol, lit, frame: ctx.frame, index }
+    LightResult { ambient, l, ln, n, cl, ol, lit, frame: ctx.frame, index, uniform: false }
 }
 
 /// The lights' results for one grid.
