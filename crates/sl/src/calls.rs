@@ -548,14 +548,23 @@ pub(crate) fn call<'c>(ctx: &mut Ctx<'c>, f: Bi, dst: Option<usize>, args: &[u32
         }
         Bi::Ambient => {
             let lights = ctx.lights_at_p();
-            d.fill(0.0);
             let n = ctx.n;
+            // The first ambient light writes the sum (a fill where it is
+            // point-independent), later ones add to it.
+            let mut first = true;
             for l in lights.iter().filter(|l| l.ambient) {
                 for c in 0..3 {
-                    for (o, &x) in d[c * dw..(c + 1) * dw].iter_mut().zip(&l.cl[c * n..c * n + dw]) {
-                        *o += x;
+                    let (dp, cl) = (&mut d[c * dw..(c + 1) * dw], &l.cl[c * n..c * n + dw]);
+                    match (first, l.uniform && dw > 0) {
+                        (true, true) => dp.fill(cl[0]),
+                        (true, false) => dp.copy_from_slice(cl),
+                        (false, _) => dp.iter_mut().zip(cl).for_each(|(o, &x)| *o += x),
                     }
                 }
+                first = false;
+            }
+            if first {
+                d.fill(0.0);
             }
         }
         Bi::Diffuse | Bi::Specular | Bi::Phong => lighting(ctx, f, a, &mut d, dw),

@@ -303,3 +303,33 @@ fn spotlight_cone_and_categories() {
     let ci = shade(src, &[], &g, &[tagged], "Ci");
     assert_eq!(ci[0], 10.0);
 }
+
+/// Several lights of each kind over a grid of points (the vector loops,
+/// with point-independent lights as scalars): their sums, at the point
+/// on the axis where the closed forms are simple.
+#[test]
+fn lighting_sums_several_lights_over_a_grid() {
+    let g = row(8);
+    let theta = 60f32.to_radians();
+    let sun = |intensity: f32, to: [f32; 3]| {
+        light(
+            "distantlight",
+            &[
+                ("intensity", Value::Floats(vec![intensity])),
+                ("from", Value::Floats(vec![0.0, 0.0, 0.0])),
+                ("to", Value::Floats(to.to_vec())),
+            ],
+        )
+    };
+    let amb = |i: f32| light("ambientlight", &[("intensity", Value::Floats(vec![i]))]);
+    let lights = [amb(0.25), sun(2.0, [0.0, -theta.sin(), theta.cos()]), amb(0.5), sun(1.0, [0.0, 0.0, 1.0])];
+    let matte = sl::stdlib::source("matte").expect("shipped");
+    let ci = shade(matte, &[("Kd", Value::Floats(vec![0.8]))], &g, &lights, "Ci");
+    // Point 0: P = (0, 0, 1), N = -z; the second sun shines straight on.
+    near(ci[0], 0.75 + 0.8 * (2.0 * theta.cos() + 1.0), 1e-5);
+    let plastic = sl::stdlib::source("plastic").expect("shipped");
+    let ci = shade(plastic, &[("roughness", Value::Floats(vec![0.25]))], &g, &lights, "Ci");
+    let (l, v, nn) = (glam::Vec3::new(0.0, theta.sin(), -theta.cos()), glam::Vec3::new(0.0, 0.0, -1.0), glam::Vec3::new(0.0, 0.0, -1.0));
+    let spec = nn.dot((l + v).normalize()).powf(4.0) * 2.0 + 1.0;
+    near(ci[0], 0.75 + 0.5 * (2.0 * theta.cos() + 1.0) + 0.5 * spec, 1e-5);
+}
