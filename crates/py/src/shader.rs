@@ -1,5 +1,7 @@
 //! Bindings of the shading-language compiler (`lichtspiel slc`).
 
+use std::mem::MaybeUninit;
+
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -102,7 +104,7 @@ fn shade_points<'py>(
     grid: usize,
     threads: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use numpy::{PyArrayMethods, PyReadonlyArrayDyn};
+    use numpy::PyReadonlyArrayDyn;
     use rayon::prelude::*;
     let surface = find_shader(shader)?;
     let vals = shader_values(params)?;
@@ -168,14 +170,14 @@ fn shade_points<'py>(
             rows.push(("I", p, 3));
         }
     }
-    // The results go straight into the numpy arrays returned.
-    let ci_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
-    let oi_arr = numpy::PyArray2::<f32>::zeros(py, [n, 3], false);
-    let (mut ci_w, mut oi_w) = (ci_arr.readwrite(), oi_arr.readwrite());
-    let not_contiguous = |_| pyo3::exceptions::PyRuntimeError::new_err("a new numpy array is not contiguous");
-    let ci = ci_w.as_slice_mut().map_err(not_contiguous)?;
-    let oi = oi_w.as_slice_mut().map_err(not_contiguous)?;
-    let run_all = |ci: &mut [f32], oi: &mut [f32]| {
+    // The results go straight into the numpy arrays returned. They start
+    // uninitialised, and every row is written below: a zeroed array would
+    // be cleared first, serially (calloc clears memory the allocator
+    // reuses, which is every call after the first).
+    let mut ci_arr = new_rows(py, n);
+    let mut oi_arr = new_rows(py, n);
+    let (ci, oi) = (rows_mut(&mut ci_arr), rows_mut(&mut oi_arr));
+    let run_all = |ci: &mut [MaybeUninit<f32>], oi: &mut [MaybeUninit<f32>]| {
         // Each worker keeps its globals' buffers from chunk to chunk.
         let init = || sl::Globals { connected: true, ..Default::default() };
         ci.par_chunks_mut(3 * grid).zip(oi.par_chunks_mut(3 * grid)).enumerate().for_each_init(init, |g, (k, (co, oo))| {
@@ -210,7 +212,6 @@ fn shade_points<'py>(
             run_all(ci, oi)
         }
     });
-    drop((ci_w, oi_w));
     let d = PyDict::new(py);
     d.set_item("Ci", ci_arr)?;
     d.set_item("Oi", oi_arr)?;
@@ -257,25 +258,61 @@ fn planes_from_rows(planes: &mut [f32], rows: &[f32], comps: usize) {
     }
 }
 
+/// A new C-ordered (n, 3) float32 array, its elements not yet written.
+#[allow(unsafe_code)]
+fn new_rows(py: Python<'_>, n: usize) -> Bound<'_, numpy::PyArray2<f32>> {
+    // SAFETY: `PyArray::new` is unsafe only because the elements start
+    // uninitialised: f32 needs no drop, and nothing reads them before
+    // `shade_points` has written every row through `rows_mut` (Python sees
+    // the array only after that).
+    unsafe { numpy::PyArray2::<f32>::new(py, [n, 3], false) }
+}
+
+/// The elements of an array made by [`new_rows`], to write once each,
+/// before the array is shared (the `&mut` borrow keeps it unshared).
+#[allow(unsafe_code)]
+fn rows_mut<'a>(arr: &'a mut Bound<'_, numpy::PyArray2<f32>>) -> &'a mut [MaybeUninit<f32>] {
+    use numpy::{PyArrayMethods, PyUntypedArrayMethods};
+    let len = arr.len();
+    if len == 0 {
+        return &mut [];
+    }
+    // SAFETY: the array is new (from `new_rows`): C-contiguous, aligned
+    // for f32, `len` elements, and no other view of it exists while the
+    // `&mut` borrow `'a` lasts (it has not reached Python, and the borrow
+    // excludes any other slice made here); the array outlives `'a`. `MaybeUninit<f32>` has f32's layout and may
+    // hold uninitialised bytes.
+    unsafe { std::slice::from_raw_parts_mut(arr.data().cast::<MaybeUninit<f32>>(), len) }
+}
+
 /// Rows of 3 floats from a run's 3 planes (`(planes, width)`; width 1: a
 /// uniform value for every row), or `fill` where the shader has no value.
+/// Writes every element of `rows`.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn rows_from_planes(rows: &mut [f32], planes: Option<(&[f32], usize)>, fill: f32) {
+fn rows_from_planes(rows: &mut [MaybeUninit<f32>], planes: Option<(&[f32], usize)>, fill: f32) {
     let m = rows.len() / 3;
     match planes {
         Some((p, w)) if w == m && p.len() == 3 * m => {
             let (x, rest) = p.split_at(m);
             let (y, z) = rest.split_at(m);
             for (((r, &x), &y), &z) in rows.chunks_exact_mut(3).zip(x).zip(y).zip(z) {
-                r.copy_from_slice(&[x, y, z]);
+                r[0].write(x);
+                r[1].write(y);
+                r[2].write(z);
             }
         }
         Some((p, 1)) if p.len() == 3 => {
             for r in rows.chunks_exact_mut(3) {
-                r.copy_from_slice(p);
+                r[0].write(p[0]);
+                r[1].write(p[1]);
+                r[2].write(p[2]);
             }
         }
-        _ => rows.fill(fill),
+        _ => {
+            for r in rows.iter_mut() {
+                r.write(fill);
+            }
+        }
     }
 }
 
