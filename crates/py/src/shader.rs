@@ -197,7 +197,8 @@ fn shade_points<'py>(
             g.set_uniform("du", vec![1.0 / m.max(2) as f32]);
             g.set_uniform("dv", vec![0.0]);
             let env = sl::Env { services: &sl::NoServices, lights: &light_insts, peers: &[] };
-            let out = sl::run(&inst, g, &env);
+            // The planes were gathered for this run alone: they move.
+            let out = sl::run_taking(&inst, g, &env);
             rows_from_planes(co, out.global_planes(&inst.shader, "Ci"), 0.0);
             rows_from_planes(oo, out.global_planes(&inst.shader, "Oi"), 1.0);
         });

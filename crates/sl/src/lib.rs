@@ -36,7 +36,7 @@ pub use ast::ShaderKind;
 pub use diag::{CompileError, Diagnostic, Span};
 pub use lower::Compiled;
 pub use pp::{FsLoader, Loader};
-pub use vm::{run, Env, Frame, Globals, Instance, NoServices, RunResult, Services, Value};
+pub use vm::{run, run_taking, Env, Frame, Globals, Instance, NoServices, RunResult, Services, Value};
 
 /// A parsed and checked shader, ready to be specialised: parameters bound
 /// to varying primitive variables need their own compiled variant.

@@ -525,6 +525,48 @@ pub fn run(inst: &Instance, g: &Globals, env: &Env<'_>) -> RunResult {
     RunResult { frame: ctx.frame }
 }
 
+/// [`run`] for a caller that refills `g`'s varying globals before it reads
+/// them again (batches of points): the globals the shader names move into
+/// its registers instead of being copied. `g` gets buffers of the same
+/// sizes back, with unspecified contents. Only globals that nothing else
+/// reads from `g` during the run move: none when a light runs per point
+/// (lights see the surface's variables), and never P (the lights' point)
+/// or Os (the default of Oi).
+pub fn run_taking(inst: &Instance, g: &mut Globals, env: &Env<'_>) -> RunResult {
+    if env.lights.iter().any(|l| !l.point_independent()) {
+        return run(inst, g, env);
+    }
+    let n = g.len();
+    let shader = &inst.shader;
+    let mut taken: Vec<(&'static str, usize, Vec<f32>)> = Vec::new();
+    for &(name, reg) in &shader.globals {
+        let r = reg as usize;
+        let comps = shader.regs[r].ty.floats();
+        if matches!(name, "P" | "Ps" | "Os") || !shader.regs[r].varying || n < 2 {
+            continue;
+        }
+        if let Some(v) = g.vars.iter_mut().find(|v| v.0 == name).map(|v| &mut v.1) {
+            if v.len() == comps * n {
+                taken.push((name, r, std::mem::take(v)));
+            }
+        }
+    }
+    let mut ctx = Ctx::new(inst, g, env);
+    // (The taken globals read as empty here: init_globals skips them.)
+    ctx.init_globals();
+    for (_, r, buf) in &mut taken {
+        std::mem::swap(&mut ctx.frame.f[*r], buf);
+    }
+    ctx.init_params();
+    ctx.regions.push(0);
+    ctx.exec(&shader.code);
+    let frame = ctx.frame;
+    for (name, _, buf) in taken {
+        *g.var_mut(name) = buf;
+    }
+    RunResult { frame }
+}
+
 impl<'a> Ctx<'a> {
     fn new(inst: &'a Instance, g: &'a Globals, env: &'a Env<'a>) -> Ctx<'a> {
         let n = g.len();

@@ -333,3 +333,31 @@ fn lighting_sums_several_lights_over_a_grid() {
     let spec = nn.dot((l + v).normalize()).powf(4.0) * 2.0 + 1.0;
     near(ci[0], 0.75 + 0.5 * (2.0 * theta.cos() + 1.0) + 0.5 * spec, 1e-5);
 }
+
+/// `run_taking` moves the globals into the registers instead of copying
+/// them: the same results as `run`, for a shader that reads its globals,
+/// one that changes N, and with a light that runs per point (nothing
+/// moves then); `g` keeps buffers of the same sizes.
+#[test]
+fn run_taking_gives_the_same_results_as_run() {
+    let sun = light("distantlight", &[("to", Value::Floats(vec![0.3, -0.5, 1.0]))]);
+    let lamp = light("pointlight", &[("from", Value::Floats(vec![0.0, 1.0, 0.0]))]);
+    let amb = light("ambientlight", &[("intensity", Value::Floats(vec![0.2]))]);
+    let bent = "surface b() { N = normalize(N + vector(s, t, 0)); Ci = diffuse(N) + Cs * (I . N); Oi = Os; }";
+    let sources = [sl::stdlib::source("plastic").expect("shipped"), sl::stdlib::source("matte").expect("shipped"), bent];
+    for src in sources {
+        for lights in [vec![sun.clone(), amb.clone()], vec![lamp.clone(), amb.clone()]] {
+            let c = compiled(src);
+            let (inst, _) = sl::Instance::new(c.clone(), &[], glam::Mat4::IDENTITY);
+            let env = sl::Env { services: &sl::NoServices, lights: &lights, peers: &[] };
+            let g = row(16);
+            let want = sl::run(&inst, &g, &env).global(&c, "Ci").expect("Ci");
+            let mut g2 = row(16);
+            let got = sl::run_taking(&inst, &mut g2, &env).global(&c, "Ci").expect("Ci");
+            assert_eq!(got, want, "{src}");
+            for (name, v) in &g.vars {
+                assert_eq!(g2.var(name).map(<[f32]>::len), Some(v.len()), "{name}");
+            }
+        }
+    }
+}
