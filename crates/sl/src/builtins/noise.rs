@@ -185,6 +185,7 @@ pub fn snoise3(x: f32, y: f32, z: f32, seed: u32) -> f32 {
 /// order (so the same bits), laid out so that the four points' lattice
 /// lookups overlap and their arithmetic runs in SIMD lanes; one point's
 /// noise alone is a chain of dependent table loads.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn snoise3x4(x: [f32; 4], y: [f32; 4], z: [f32; 4], seed: u32) -> [f32; 4] {
     let s = seed & 255;
     let (mut fx, mut fy, mut fz) = ([0f32; 4], [0f32; 4], [0f32; 4]);
