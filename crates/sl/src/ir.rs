@@ -160,20 +160,12 @@ pub fn inst_reads(i: &Inst, out: &mut Vec<Reg>) {
 
 /// The register an instruction writes, if it writes a fresh temporary.
 pub fn inst_writes(i: &Inst) -> Option<Reg> {
-    match i {
-        Inst::Const { dst, .. }
-        | Inst::ConstStr { dst, .. }
-        | Inst::Un { dst, .. }
-        | Inst::Bin { dst, .. }
-        | Inst::Select { dst, .. }
-        | Inst::Elem { dst, .. } => Some(*dst),
-        Inst::Call { dst, .. } => *dst,
-        Inst::Move { .. } | Inst::SetElem { .. } => None,
-    }
+    // (A clone shares the instruction's arrays: this runs while compiling.)
+    inst_dst_mut(&mut i.clone()).copied()
 }
 
-/// The register an instruction writes, as [`inst_writes`] finds it, to
-/// change it (copy propagation).
+/// The register an instruction writes, if it writes a fresh temporary,
+/// to change it (copy propagation).
 pub fn inst_dst_mut(i: &mut Inst) -> Option<&mut Reg> {
     match i {
         Inst::Const { dst, .. }
