@@ -281,8 +281,8 @@ fn rows_mut<'a>(arr: &'a mut Bound<'_, numpy::PyArray2<f32>>) -> &'a mut [MaybeU
     // SAFETY: the array is new (from `new_rows`): C-contiguous, aligned
     // for f32, `len` elements, and no other view of it exists while the
     // `&mut` borrow `'a` lasts (it has not reached Python, and the borrow
-    // excludes any other slice made here); the array outlives `'a`. `MaybeUninit<f32>` has f32's layout and may
-    // hold uninitialised bytes.
+    // excludes any other slice made here); the array outlives `'a`.
+    // `MaybeUninit<f32>` has f32's layout and may hold uninitialised bytes.
     unsafe { std::slice::from_raw_parts_mut(arr.data().cast::<MaybeUninit<f32>>(), len) }
 }
 

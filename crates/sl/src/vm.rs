@@ -518,11 +518,7 @@ impl RunResult {
 pub fn run(inst: &Instance, g: &Globals, env: &Env<'_>) -> RunResult {
     let mut ctx = Ctx::new(inst, g, env);
     ctx.init_globals();
-    ctx.init_params();
-    let code = &inst.shader.code;
-    ctx.regions.push(0);
-    ctx.exec(code);
-    RunResult { frame: ctx.frame }
+    RunResult { frame: ctx.run_body() }
 }
 
 /// [`run`] for a caller that refills `g`'s varying globals before it reads
@@ -542,7 +538,7 @@ pub fn run_taking(inst: &Instance, g: &mut Globals, env: &Env<'_>) -> RunResult 
     for &(name, reg) in &shader.globals {
         let r = reg as usize;
         let comps = shader.regs[r].ty.floats();
-        if matches!(name, "P" | "Ps" | "Os") || !shader.regs[r].varying || n < 2 {
+        if matches!(name, "P" | "Ps" | "Os") || !shader.regs[r].varying {
             continue;
         }
         if let Some(v) = g.vars.iter_mut().find(|v| v.0 == name).map(|v| &mut v.1) {
@@ -557,10 +553,7 @@ pub fn run_taking(inst: &Instance, g: &mut Globals, env: &Env<'_>) -> RunResult 
     for (_, r, buf) in &mut taken {
         std::mem::swap(&mut ctx.frame.f[*r], buf);
     }
-    ctx.init_params();
-    ctx.regions.push(0);
-    ctx.exec(&shader.code);
-    let frame = ctx.frame;
+    let frame = ctx.run_body();
     for (name, _, buf) in taken {
         *g.var_mut(name) = buf;
     }
@@ -568,6 +561,15 @@ pub fn run_taking(inst: &Instance, g: &mut Globals, env: &Env<'_>) -> RunResult 
 }
 
 impl<'a> Ctx<'a> {
+    /// Binds the parameters and runs the shader's body (the globals set);
+    /// returns the registers.
+    fn run_body(mut self) -> Frame {
+        self.init_params();
+        self.regions.push(0);
+        self.exec(&self.shader.code);
+        self.frame
+    }
+
     fn new(inst: &'a Instance, g: &'a Globals, env: &'a Env<'a>) -> Ctx<'a> {
         let n = g.len();
         let shader: &'a Compiled = &inst.shader;
