@@ -155,56 +155,24 @@ fn reads_of_nodes(nodes: &[Node], out: &mut HashSet<Reg>) {
     for n in nodes {
         match n {
             Node::Inst(_) | Node::Break(_) | Node::Continue(_) | Node::Return => {}
-            Node::If {
-                cond,
-                then,
-                otherwise,
-            } => {
+            Node::If { cond, then, otherwise } => {
                 out.insert(*cond);
                 reads_of_nodes(then, out);
                 reads_of_nodes(otherwise, out);
             }
-            Node::Loop {
-                cond_code,
-                cond,
-                body,
-                step,
-            } => {
+            Node::Loop { cond_code, cond, body, step } => {
                 out.extend(cond.iter().copied());
                 reads_of_nodes(cond_code, out);
                 reads_of_nodes(body, out);
                 reads_of_nodes(step, out);
             }
             Node::Region(b) => reads_of_nodes(b, out),
-            Node::Illuminance {
-                category,
-                p,
-                axis,
-                angle,
-                body,
-            } => {
-                out.extend(
-                    category
-                        .iter()
-                        .chain([p])
-                        .chain(axis.iter())
-                        .chain(angle.iter())
-                        .copied(),
-                );
+            Node::Illuminance { category, p, axis, angle, body } => {
+                out.extend(category.iter().chain([p]).chain(axis.iter()).chain(angle.iter()).copied());
                 reads_of_nodes(body, out);
             }
-            Node::Illuminate {
-                p,
-                axis,
-                angle,
-                body,
-            } => {
-                out.extend(
-                    [p].into_iter()
-                        .chain(axis.iter())
-                        .chain(angle.iter())
-                        .copied(),
-                );
+            Node::Illuminate { p, axis, angle, body } => {
+                out.extend([p].into_iter().chain(axis.iter()).chain(angle.iter()).copied());
                 reads_of_nodes(body, out);
             }
             Node::Solar { axis, angle, body } => {
@@ -226,8 +194,8 @@ fn mentions(nodes: &[Node], r: Reg) -> bool {
 /// active: `t = f(...); x = t` becomes `x = f(...)` when the temporary
 /// `t` is written and read only there, has `x`'s type and variability,
 /// and `f` does not read `x` (nor is `t` a global or a parameter, nor
-/// `f` a call when `x` is a global). (`Nf = faceforward(...)`, `Ci = ...`: each
-/// saves a copy of the whole grid.) Nested blocks are left alone: there a
+/// `f` a call when `x` is a global). (`Nf = faceforward(...)`, `Ci =
+/// ...`: each saves a copy of the whole grid.) Nested blocks are left alone: there a
 /// move writes only the active points.
 pub fn propagate_copies(code: &mut Vec<Node>, params: &[ParamInfo], regs: &mut [RegInfo], keep: &HashSet<Reg>) {
     let (mut reads, mut writes) = (HashMap::new(), HashMap::new());
