@@ -267,16 +267,33 @@ pub struct Stats {
     pub archives_freed: AtomicU64,
 }
 
-/// A piece waiting in a bucket's queue, nearest first.
+/// A piece waiting in a bucket's queue, nearest first, or a sampled
+/// grid's points waiting to enter the pixel lists.
 struct Work {
     zmin: f32,
     seq: u64,
     prim: u32,
-    shape: Arc<Shape>,
-    piece: Piece,
-    depth: u32,
-    /// Raster bound; `None` for pieces crossing the eye plane.
+    task: Task,
+    /// Raster bound; `None` for pieces crossing the eye plane (and for
+    /// points).
     rect: Option<Rect>,
+}
+
+enum Task {
+    Piece { shape: Arc<Shape>, piece: Piece, depth: u32 },
+    /// Points of a grid sampled earlier, no nearer than the work's
+    /// `zmin` (see [`BucketState::emit_merged`]).
+    Points { frags: Vec<Frag>, matte: bool },
+}
+
+/// A point of a sampled grid, before it enters its pixel's list.
+#[derive(Clone, Copy)]
+struct Frag {
+    pixel: u32,
+    mask: u64,
+    z: f32,
+    c: Vec3,
+    o: Vec3,
 }
 
 impl PartialEq for Work {
@@ -518,6 +535,14 @@ struct BucketState<'a> {
     outline: Vec<u32>,
     /// Serial of the grid being sampled.
     grid_serial: u32,
+    /// Slabs of the grid just sampled, for the queue: nearest depth,
+    /// points, matte.
+    deferred: Vec<(f32, Vec<Frag>, bool)>,
+    /// Emptied slab buffers, for reuse.
+    frag_pool: Vec<Vec<Frag>>,
+    /// Per-grid buffers of [`BucketState::sample_grid`], kept from grid to
+    /// grid.
+    grid_scratch: GridScratch,
 }
 
 /// Buffers a bucket leaves to the next one its worker renders: the pixels'
@@ -529,6 +554,36 @@ struct Scratch {
     keys: Vec<u64>,
     order: Vec<Hit>,
     merged: Vec<Merged>,
+    frag_pool: Vec<Vec<Frag>>,
+    /// The bucket's per-sample and per-pixel arrays (refilled per
+    /// bucket: a bucket's are a few MB, which fresh would be fresh pages).
+    opaque_z: Vec<f32>,
+    pixel_max_z: Vec<f32>,
+    pixel_min_z: Vec<f32>,
+    next_flush: Vec<u32>,
+    sorted_len: Vec<u32>,
+    acc: Vec<Acc>,
+    done: Vec<u64>,
+    merged_head: Vec<u32>,
+    outline: Vec<u32>,
+    values: Vec<SampleValue>,
+    wx: Vec<f32>,
+    wy: Vec<f32>,
+}
+
+/// [`BucketState::sample_grid`]'s per-grid buffers.
+#[derive(Default)]
+struct GridScratch {
+    behind: Vec<bool>,
+    shapes: Vec<Option<MpShape>>,
+    winding: Vec<i8>,
+}
+
+/// `v` emptied and refilled with `n` copies of `x`, keeping its buffer.
+fn refill<T: Clone>(mut v: Vec<T>, n: usize, x: T) -> Vec<T> {
+    v.clear();
+    v.resize(n, x);
+    v
 }
 
 /// What the micropolygons of one grid leave in one pixel, merged: the
@@ -570,6 +625,11 @@ impl Default for Acc {
         Acc { c: [0.0; 4], a: [0.0; 4], trans: [1.0; 4], z: f32::INFINITY, last_z: f32::NEG_INFINITY, last_prim: u32::MAX }
     }
 }
+
+/// Points per depth slab of a sampled grid (see
+/// [`BucketState::emit_merged`]); grids of fewer points enter the pixel
+/// lists at once.
+const DEFER_CHUNK: usize = 256;
 
 /// Visible points a pixel holds before they are composited and dropped.
 const PIXEL_FLUSH_AT: usize = 64;
@@ -643,7 +703,13 @@ impl<'a> BucketState<'a> {
         for (i, &p) in prims.iter().enumerate() {
             self.enqueue(&mut queue, &mut seq, i as u32, p, p.shape.clone(), p.piece, 0);
         }
-        while let Some(Reverse(w)) = queue.pop() {
+        loop {
+            // Points of the grid just sampled wait for their depth.
+            for (zmin, frags, matte) in self.deferred.drain(..) {
+                seq += 1;
+                queue.push(Reverse(Work { zmin, seq, prim: self.prim_id, task: Task::Points { frags, matte }, rect: None }));
+            }
+            let Some(Reverse(w)) = queue.pop() else { break };
             // Every point still to come lies at or behind this piece's
             // nearest depth (less the bounds' rounding margin).
             self.front = w.zmin - 1e-4 * w.zmin.abs() - 1e-6;
@@ -655,7 +721,17 @@ impl<'a> BucketState<'a> {
                 }
             }
             self.prim_id = w.prim;
-            let (shape, piece, depth) = (w.shape, w.piece, w.depth);
+            let (shape, piece, depth) = match w.task {
+                Task::Piece { shape, piece, depth } => (shape, piece, depth),
+                Task::Points { mut frags, matte } => {
+                    for f in &frags {
+                        self.add_frag(f.pixel as usize, 0, f.mask, f.z, f.c, f.o, matte);
+                    }
+                    frags.clear();
+                    self.frag_pool.push(frags);
+                    continue;
+                }
+            };
             let surf = shape.surface();
             let defaults = DiceDefaults { color: prim.attrs.color, opacity: prim.attrs.opacity, st: prim.attrs.st };
             if let Some(grid) = surf.dice_points(&prim.camera_from_object, &defaults) {
@@ -838,7 +914,7 @@ impl<'a> BucketState<'a> {
             None => (None, cb.min.z),
         };
         *seq += 1;
-        queue.push(Reverse(Work { zmin, seq: *seq, prim: id, shape, piece, depth, rect }));
+        queue.push(Reverse(Work { zmin, seq: *seq, prim: id, task: Task::Piece { shape, piece, depth }, rect }));
     }
 
     /// A whole sphere of at most [`DISK_RADIUS`] pixels' radius (times
@@ -1220,14 +1296,59 @@ impl<'a> BucketState<'a> {
 
     /// Stores the merged fragments of the grid just sampled, in the order
     /// they were made.
+    ///
+    /// A large grid's points are split by depth into slabs of about
+    /// [`DEFER_CHUNK`] points, each queued at its nearest depth: a point
+    /// enters its pixel's list only when the queue's front reaches the
+    /// slab, not when the grid is sampled. Where thousands of glow spheres
+    /// overlap, the far side of each one would otherwise wait in the pixel
+    /// lists while every sphere in front of it is processed, and those
+    /// lists (scattered over memory) outgrow the caches: the slabs are
+    /// written and read in order instead. The pixels are the same: the
+    /// points still reach their lists before any point behind them is
+    /// composited.
     fn emit_merged(&mut self, matte: bool) {
         let merged = std::mem::take(&mut self.merged);
         for m in &merged {
             self.merged_head[m.pixel as usize] = u32::MAX;
         }
-        for m in &merged {
+        let frag = |m: &Merged| {
             let inv = 1.0 / m.n;
-            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, m.c * inv, m.o * inv, matte);
+            Frag { pixel: m.pixel, mask: m.mask, z: m.z * inv, c: m.c * inv, o: m.o * inv }
+        };
+        if merged.len() <= DEFER_CHUNK {
+            for m in &merged {
+                let f = frag(m);
+                self.add_frag(f.pixel as usize, 0, f.mask, f.z, f.c, f.o, matte);
+            }
+        } else {
+            let (mut zlo, mut zhi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for m in &merged {
+                let z = m.z / m.n;
+                zlo = zlo.min(z);
+                zhi = zhi.max(z);
+            }
+            let k = merged.len().div_ceil(DEFER_CHUNK);
+            let scale = if zhi > zlo { k as f32 / (zhi - zlo) } else { 0.0 };
+            let mut slabs: Vec<(f32, Vec<Frag>)> = (0..k)
+                .map(|_| (f32::INFINITY, self.frag_pool.pop().unwrap_or_else(|| Vec::with_capacity(2 * DEFER_CHUNK))))
+                .collect();
+            for m in &merged {
+                let f = frag(m);
+                // NaN depths (none reach here from finite raster points)
+                // go to the first slab.
+                let i = (((f.z - zlo) * scale) as usize).min(k - 1);
+                let slab = &mut slabs[i];
+                slab.0 = slab.0.min(f.z);
+                slab.1.push(f);
+            }
+            for (zmin, frags) in slabs {
+                if frags.is_empty() {
+                    self.frag_pool.push(frags);
+                } else {
+                    self.deferred.push((zmin, frags, matte));
+                }
+            }
         }
         self.merged = merged;
         self.merged.clear();
@@ -1316,7 +1437,9 @@ impl<'a> BucketState<'a> {
 
     fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
-        let behind: Vec<bool> = (0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)).collect();
+        let mut behind = std::mem::take(&mut self.grid_scratch.behind);
+        behind.clear();
+        behind.extend((0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)));
         let two_sided = prim.attrs.sides != 1;
         let matte = prim.attrs.matte;
         let smooth = prim.attrs.smooth;
@@ -1331,11 +1454,15 @@ impl<'a> BucketState<'a> {
             let ids = corners(i, j);
             !ids.iter().any(|&k| behind[k]) && (two_sided || ng_facing(grid, &ids))
         };
-        let shapes: Vec<Option<MpShape>> = (0..nv - 1)
+        let mut shapes = std::mem::take(&mut self.grid_scratch.shapes);
+        shapes.clear();
+        shapes.extend((0..nv - 1)
             .flat_map(|j| (0..nu - 1).map(move |i| (i, j)))
             .map(|(i, j)| sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))))
-            .collect();
-        let winding: Vec<i8> = shapes
+            );
+        let mut winding = std::mem::take(&mut self.grid_scratch.winding);
+        winding.clear();
+        winding.extend(shapes
             .iter()
             .map(|shape| match shape {
                 Some(sh) if ns <= 64 && sh.kind != MpKind::Irregular => {
@@ -1347,7 +1474,7 @@ impl<'a> BucketState<'a> {
                 }
                 _ => 0,
             })
-            .collect();
+            );
         self.mark_outline(grid, raster, &winding);
         let serial = self.grid_serial;
         let s = &self.samples;
@@ -1480,6 +1607,7 @@ impl<'a> BucketState<'a> {
             }
         }
         self.emit_merged(matte);
+        self.grid_scratch = GridScratch { behind, shapes, winding };
         self.stats.micropolygons.fetch_add(mpolys, Ordering::Relaxed);
     }
 
@@ -2025,14 +2153,14 @@ fn render_bucket(
     let mut lists = std::mem::take(&mut scratch.lists);
     lists.resize_with(npix, Vec::new);
     let mut st = BucketState {
-        opaque_z: vec![f32::INFINITY; n],
-        pixel_max_z: vec![f32::INFINITY; samples.w * samples.h],
-        pixel_min_z: vec![f32::INFINITY; samples.w * samples.h],
+        opaque_z: refill(std::mem::take(&mut scratch.opaque_z), n, f32::INFINITY),
+        pixel_max_z: refill(std::mem::take(&mut scratch.pixel_max_z), npix, f32::INFINITY),
+        pixel_min_z: refill(std::mem::take(&mut scratch.pixel_min_z), npix, f32::INFINITY),
         samples,
         region,
         lists,
-        next_flush: vec![PIXEL_FLUSH_AT as u32; npix],
-        sorted_len: vec![0; npix],
+        next_flush: refill(std::mem::take(&mut scratch.next_flush), npix, PIXEL_FLUSH_AT as u32),
+        sorted_len: refill(std::mem::take(&mut scratch.sorted_len), npix, 0),
         front: f32::NEG_INFINITY,
         keys: std::mem::take(&mut scratch.keys),
         order: std::mem::take(&mut scratch.order),
@@ -2040,13 +2168,16 @@ fn render_bucket(
         camera,
         stats,
         prim_id: 0,
-        acc: vec![Acc::default(); n],
-        done: vec![0; npix * ns.div_ceil(64)],
+        acc: refill(std::mem::take(&mut scratch.acc), n, Acc::default()),
+        done: refill(std::mem::take(&mut scratch.done), npix * ns.div_ceil(64), 0),
         points: 0,
         merged: std::mem::take(&mut scratch.merged),
-        merged_head: vec![u32::MAX; npix],
-        outline: vec![0; npix],
+        merged_head: refill(std::mem::take(&mut scratch.merged_head), npix, u32::MAX),
+        outline: refill(std::mem::take(&mut scratch.outline), npix, 0),
         grid_serial: 0,
+        deferred: Vec::new(),
+        frag_pool: std::mem::take(&mut scratch.frag_pool),
+        grid_scratch: GridScratch::default(),
     };
     st.process_all(prims);
     for p in 0..st.lists.len() {
@@ -2063,8 +2194,19 @@ fn render_bucket(
     scratch.keys = std::mem::take(&mut st.keys);
     scratch.order = std::mem::take(&mut st.order);
     scratch.merged = std::mem::take(&mut st.merged);
-    let values: Vec<SampleValue> =
-        st.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }).collect();
+    scratch.frag_pool = std::mem::take(&mut st.frag_pool);
+    scratch.opaque_z = std::mem::take(&mut st.opaque_z);
+    scratch.pixel_max_z = std::mem::take(&mut st.pixel_max_z);
+    scratch.pixel_min_z = std::mem::take(&mut st.pixel_min_z);
+    scratch.next_flush = std::mem::take(&mut st.next_flush);
+    scratch.sorted_len = std::mem::take(&mut st.sorted_len);
+    scratch.done = std::mem::take(&mut st.done);
+    scratch.merged_head = std::mem::take(&mut st.merged_head);
+    scratch.outline = std::mem::take(&mut st.outline);
+    let mut values = std::mem::take(&mut scratch.values);
+    values.clear();
+    values.extend(st.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }));
+    scratch.acc = std::mem::take(&mut st.acc);
 
     // Filter the samples into the bucket's pixels.
     let s = &st.samples;
@@ -2079,8 +2221,8 @@ fn render_bucket(
         // 2 my + 1 rows of pixels it can reach, found once: a pixel's weights
         // are then products, the same as `weight` gives, bit for bit.
         let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
-        let mut wx = vec![0.0f32; values.len() * kx];
-        let mut wy = vec![0.0f32; values.len() * ky];
+        let mut wx = refill(std::mem::take(&mut scratch.wx), values.len() * kx, 0.0f32);
+        let mut wy = refill(std::mem::take(&mut scratch.wy), values.len() * ky, 0.0f32);
         for qy in s.y0..s.y0 + s.h as i64 {
             for qx in s.x0..s.x0 + s.w as i64 {
                 let i0 = s.index(qx, qy, 0);
@@ -2096,6 +2238,8 @@ fn render_bucket(
             }
         }
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, (dx, dy), _| wx[i * kx + dx] * wy[i * ky + dy]);
+        scratch.wx = wx;
+        scratch.wy = wy;
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
@@ -2107,6 +2251,7 @@ fn render_bucket(
             }
         });
     }
+    scratch.values = values;
     (rgba, zs)
 }
 

@@ -181,6 +181,51 @@ fn both_sides_of_a_transparent_sphere_composite() {
 }
 
 #[test]
+fn a_steep_layer_composites_in_depth_order_among_many() {
+    // A transparent red square tilted in depth (z = 5 + 1.5 x) among 150
+    // faint blue squares facing the camera, one every 0.05 in depth, so that
+    // pixels are flushed (every 64 new points) while layers are still to
+    // come. The tilted square is one grid (one bucket, a large grid size:
+    // no seams between grids), whose 10000 points wait in depth slabs, each
+    // queued at its nearest depth: they must still be composited after the
+    // layers in front of them and before those behind. Where m layers are
+    // in front of it, its red is (1 - 0.01)^m 0.3. (Across a seam between
+    // two grids of a surface this steep, a sample on the shared edge can
+    // take a point of each: their depths, at each side's centroid, differ
+    // by more than the duplicate test allows.)
+    let (od, op) = (0.01f64, 0.3f64);
+    let layers: Vec<f64> = (0..150).map(|i| 2.013 + 0.05 * i as f64).collect();
+    let header = HEADER
+        .replace("Format 200 200 1", "Format 100 100 1")
+        .replace("Display", "Option \"limits\" \"bucketsize\" [100 100] \"gridsize\" [100000]\nDisplay");
+    let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nColor 0 0 1\nOpacity {od} {od} {od}\n");
+    for z in &layers {
+        rib.push_str(&format!("Polygon \"P\" [-2 -2 {z}  2 -2 {z}  2 2 {z}  -2 2 {z}]\n"));
+    }
+    rib.push_str(&format!("Color 1 0 0\nOpacity {op} {op} {op}\nPolygon \"P\" [-1 -1 3.5  1 -1 6.5  1 1 6.5  -1 1 3.5]\nWorldEnd\n"));
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let fb = &c.frames[0].image;
+    let mut checked = 0;
+    for px in 0..100 {
+        // The square's depth at the pixel's centre; across the pixel it
+        // varies by 0.03, so pixels with a layer that near are ambiguous.
+        let zp = 5.0 + 1.5 * (-1.0 + (px as f64 + 0.5) / 50.0);
+        if layers.iter().any(|z| (z - zp).abs() < 0.016) {
+            continue;
+        }
+        let m = layers.iter().filter(|&&z| z < zp).count();
+        let want = (1.0 - od).powi(m as i32) * op;
+        for py in (0..100).step_by(3) {
+            let got = f64::from(fb.rgba[(py * fb.width + px) * 4]);
+            assert!((got - want).abs() < 1e-4, "pixel ({px}, {py}): red {got}, expected {want} ({m} layers in front)");
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "{checked} pixels checked");
+}
+
+#[test]
 fn small_spheres_cover_their_disks() {
     // Spheres of 0.7 to 6 pixels' radius (the seed's stars are about one):
     // diced by size alone they would be a few flat facets covering as
