@@ -1415,10 +1415,32 @@ impl<'a> BucketState<'a> {
         // An edge is on the outline unless both its micropolygons are
         // regular with the same winding; it matters only if one is regular.
         let on_outline = |x: i8, y: i8| (x != 0 || y != 0) && x != y;
+        // A closed surface's grid (a whole sphere, torus, cylinder...) meets
+        // itself: where its first and last columns (rows) are the same
+        // points, the micropolygons on either side of that seam are
+        // neighbours, and the seam is no outline.
+        let same = |a: usize, b: usize| {
+            let (p, q) = (grid.p.get(a), grid.p.get(b));
+            (p - q).abs().max_element() <= 1e-5 * p.abs().max_element().max(q.abs().max_element())
+        };
+        let wrap_u = nu > 2 && (0..nv).all(|j| same(j * nu, j * nu + nu - 1));
+        let wrap_v = nv > 2 && (0..nu).all(|i| same(i, (nv - 1) * nu + i));
         for j in 0..nv {
             for i in 0..nu - 1 {
-                let below = if j > 0 { mp(i, j - 1) } else { 0 };
-                let above = if j + 1 < nv { mp(i, j) } else { 0 };
+                let below = if j > 0 {
+                    mp(i, j - 1)
+                } else if wrap_v {
+                    mp(i, nv - 2)
+                } else {
+                    0
+                };
+                let above = if j + 1 < nv {
+                    mp(i, j)
+                } else if wrap_v {
+                    mp(i, 0)
+                } else {
+                    0
+                };
                 if on_outline(below, above) {
                     mark(raster[j * nu + i], raster[j * nu + i + 1]);
                 }
@@ -1426,8 +1448,20 @@ impl<'a> BucketState<'a> {
         }
         for j in 0..nv - 1 {
             for i in 0..nu {
-                let left = if i > 0 { mp(i - 1, j) } else { 0 };
-                let right = if i + 1 < nu { mp(i, j) } else { 0 };
+                let left = if i > 0 {
+                    mp(i - 1, j)
+                } else if wrap_u {
+                    mp(nu - 2, j)
+                } else {
+                    0
+                };
+                let right = if i + 1 < nu {
+                    mp(i, j)
+                } else if wrap_u {
+                    mp(0, j)
+                } else {
+                    0
+                };
                 if on_outline(left, right) {
                     mark(raster[j * nu + i], raster[(j + 1) * nu + i]);
                 }

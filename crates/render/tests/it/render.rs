@@ -181,6 +181,41 @@ fn both_sides_of_a_transparent_sphere_composite() {
 }
 
 #[test]
+fn a_closed_surface_is_covered_across_its_seams() {
+    // A transparent torus seen along its axis is two layers over its
+    // annulus (radii 0.35 and 0.85: 35 and 85 pixels). Diced as one grid
+    // (one bucket, a large grid size), the grid meets itself along the
+    // seams where u and v wrap around (u = 0 runs along the rotated x
+    // axis): the pixels there are inside the grid's outline, covered by
+    // the micropolygons on both sides, counted once. (Split into pieces
+    // diced at different rates, the pieces' shared edges are different
+    // polylines, and a few samples between them are covered twice or not
+    // at all.)
+    let o = 0.4f32;
+    let two = 1.0 - (1.0 - o) * (1.0 - o);
+    let header = HEADER.replace("Display", "Option \"limits\" \"bucketsize\" [200 200] \"gridsize\" [1000000]\nDisplay");
+    for angle in [0.0f32, 33.0] {
+        let rib = format!("{header}WorldBegin\nSurface \"constant\"\nOpacity {o} {o} {o}\nTranslate 0 0 5\nRotate {angle} 0 0 1\nTorus 0.6 0.25 0 360 360\nWorldEnd\n");
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let fb = &c.frames[0].image;
+        let (sin, cos) = angle.to_radians().sin_cos();
+        // Pixels along the seam (both sides of it) and across the ring.
+        for k in 0..40 {
+            let d = 0.42 + 0.01 * k as f32;
+            for (x, y) in [(d * cos, d * sin), (-d * sin, d * cos), (-d * cos, -d * sin)] {
+                let (px, py) = (((x + 1.0) * 100.0) as usize, ((1.0 - y) * 100.0) as usize);
+                let a = fb.rgba[(py * fb.width + px) * 4 + 3];
+                assert!((a - two).abs() < 1e-4, "angle {angle}: alpha at ({px}, {py}) {a}, expected {two}");
+            }
+        }
+        let expected = 4.0 * std::f64::consts::PI * 0.6 * 0.25 / 4.0 * f64::from(two);
+        let got = mean(&c.frames[0], 3);
+        assert!((got - expected).abs() / expected < 0.005, "angle {angle}: mean alpha {got} vs {expected}");
+    }
+}
+
+#[test]
 fn a_steep_layer_composites_in_depth_order_among_many() {
     // A transparent red square tilted in depth (z = 5 + 1.5 x) among 150
     // faint blue squares facing the camera, one every 0.05 in depth, so that
