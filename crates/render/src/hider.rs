@@ -555,8 +555,9 @@ struct Scratch {
     order: Vec<Hit>,
     merged: Vec<Merged>,
     frag_pool: Vec<Vec<Frag>>,
-    /// The bucket's per-sample and per-pixel arrays (refilled per
-    /// bucket: a bucket's are a few MB, which fresh would be fresh pages).
+    /// The bucket's per-sample and per-pixel arrays, refilled for each
+    /// bucket: together a few MB, which allocated anew would be fresh
+    /// pages to fault in and clear.
     opaque_z: Vec<f32>,
     pixel_max_z: Vec<f32>,
     pixel_min_z: Vec<f32>,
@@ -1304,9 +1305,10 @@ impl<'a> BucketState<'a> {
     /// overlap, the far side of each one would otherwise wait in the pixel
     /// lists while every sphere in front of it is processed, and those
     /// lists (scattered over memory) outgrow the caches: the slabs are
-    /// written and read in order instead. The pixels are the same: the
-    /// points still reach their lists before any point behind them is
-    /// composited.
+    /// written and read in order instead. The compositing order is
+    /// unchanged: the points still reach their lists before any point
+    /// behind them is composited (and more of those behind samples already
+    /// opaque are dropped as they arrive, not stored).
     fn emit_merged(&mut self, matte: bool) {
         let merged = std::mem::take(&mut self.merged);
         for m in &merged {
