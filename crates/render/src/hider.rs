@@ -481,16 +481,38 @@ impl Samples {
     fn index(&self, px: i64, py: i64, s: usize) -> usize {
         (((py - self.y0) as usize * self.w) + (px - self.x0) as usize) * self.ns + s
     }
-
-    fn count(&self) -> usize {
-        self.w * self.h * self.ns
-    }
 }
 
 /// Bucket-local state while its primitives are processed.
 struct BucketState<'a> {
     samples: Samples,
     region: Rect,
+    /// The bucket's point lists and per-sample and per-pixel arrays (see
+    /// [`Scratch`]).
+    buf: Scratch,
+    /// No point still to come lies in front of this depth (the nearest
+    /// depth of the piece being processed, less the bounds' margin).
+    front: f32,
+    settings: &'a HiderSettings<'a>,
+    camera: &'a Camera,
+    stats: &'a Stats,
+    /// The primitive being processed.
+    prim_id: u32,
+    /// Visible points made in this bucket.
+    points: u64,
+    /// Serial of the grid being sampled.
+    grid_serial: u32,
+    /// Slabs of the grid just sampled, for the queue: nearest depth,
+    /// points, matte.
+    deferred: Vec<(f32, Vec<Frag>, bool)>,
+}
+
+/// A bucket's buffers, which its worker's next bucket takes over (emptied
+/// and refilled: together a few MB, which allocated anew would be fresh
+/// pages to fault in and clear), so that a frame allocates them once per
+/// worker.
+#[derive(Default)]
+struct Scratch {
     /// Held visible points, per pixel of the sample region (after a flush,
     /// the points kept behind the front, in depth order).
     lists: Vec<Vec<Hit>>,
@@ -499,9 +521,6 @@ struct BucketState<'a> {
     /// Per pixel: how many of its held points (the first) are in depth
     /// order (those kept by the last flush).
     sorted_len: Vec<u32>,
-    /// No point still to come lies in front of this depth (the nearest
-    /// depth of the piece being processed, less the bounds' margin).
-    front: f32,
     /// Scratch for sorting a pixel's points.
     keys: Vec<u64>,
     order: Vec<Hit>,
@@ -512,18 +531,11 @@ struct BucketState<'a> {
     /// The nearest opaque depth over each pixel's samples: a point in
     /// front of it is hidden at none of them.
     pixel_min_z: Vec<f32>,
-    settings: &'a HiderSettings<'a>,
-    camera: &'a Camera,
-    stats: &'a Stats,
-    /// The primitive being processed.
-    prim_id: u32,
     /// Per sample: what has been composited so far (front to back).
     acc: Vec<Acc>,
     /// Per pixel and group of 64 samples: those opaque enough
     /// (`othreshold`), which later points no longer change.
     done: Vec<u64>,
-    /// Visible points made in this bucket.
-    points: u64,
     /// The grid being sampled: its fragments per pixel, merged (see
     /// [`BucketState::merge_frag`]) and stored when the grid is done.
     merged: Vec<Merged>,
@@ -533,58 +545,40 @@ struct BucketState<'a> {
     /// Per pixel of the region: the serial of the last grid whose outline
     /// reaches it (see [`BucketState::mark_outline`]).
     outline: Vec<u32>,
-    /// Serial of the grid being sampled.
-    grid_serial: u32,
-    /// Slabs of the grid just sampled, for the queue: nearest depth,
-    /// points, matte.
-    deferred: Vec<(f32, Vec<Frag>, bool)>,
     /// Emptied slab buffers, for reuse.
     frag_pool: Vec<Vec<Frag>>,
-    /// Per-grid buffers of [`BucketState::sample_grid`], kept from grid to
-    /// grid.
-    grid_scratch: GridScratch,
-}
-
-/// Buffers a bucket leaves to the next one its worker renders: the pixels'
-/// point lists (empty, with their capacity) and sorting and merging
-/// scratch, so that a frame allocates them once per worker.
-#[derive(Default)]
-struct Scratch {
-    lists: Vec<Vec<Hit>>,
-    keys: Vec<u64>,
-    order: Vec<Hit>,
-    merged: Vec<Merged>,
-    frag_pool: Vec<Vec<Frag>>,
-    /// The bucket's per-sample and per-pixel arrays, refilled for each
-    /// bucket: together a few MB, which allocated anew would be fresh
-    /// pages to fault in and clear.
-    opaque_z: Vec<f32>,
-    pixel_max_z: Vec<f32>,
-    pixel_min_z: Vec<f32>,
-    next_flush: Vec<u32>,
-    sorted_len: Vec<u32>,
-    acc: Vec<Acc>,
-    done: Vec<u64>,
-    merged_head: Vec<u32>,
-    outline: Vec<u32>,
+    /// Per-grid buffers of [`BucketState::sample_grid`].
+    behind: Vec<bool>,
+    shapes: Vec<Option<MpShape>>,
+    winding: Vec<i8>,
+    /// The composited samples and the filter's factors (see
+    /// [`render_bucket`]).
     values: Vec<SampleValue>,
     wx: Vec<f32>,
     wy: Vec<f32>,
 }
 
-/// [`BucketState::sample_grid`]'s per-grid buffers.
-#[derive(Default)]
-struct GridScratch {
-    behind: Vec<bool>,
-    shapes: Vec<Option<MpShape>>,
-    winding: Vec<i8>,
+impl Scratch {
+    /// Empties the buffers for a bucket of `npix` pixels of `ns` samples.
+    fn reset(&mut self, npix: usize, ns: usize) {
+        let n = npix * ns;
+        self.lists.resize_with(npix, Vec::new);
+        refill(&mut self.next_flush, npix, PIXEL_FLUSH_AT as u32);
+        refill(&mut self.sorted_len, npix, 0);
+        refill(&mut self.opaque_z, n, f32::INFINITY);
+        refill(&mut self.pixel_max_z, npix, f32::INFINITY);
+        refill(&mut self.pixel_min_z, npix, f32::INFINITY);
+        refill(&mut self.acc, n, Acc::default());
+        refill(&mut self.done, npix * ns.div_ceil(64), 0);
+        refill(&mut self.merged_head, npix, u32::MAX);
+        refill(&mut self.outline, npix, 0);
+    }
 }
 
 /// `v` emptied and refilled with `n` copies of `x`, keeping its buffer.
-fn refill<T: Clone>(mut v: Vec<T>, n: usize, x: T) -> Vec<T> {
+fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
     v.clear();
     v.resize(n, x);
-    v
 }
 
 /// What the micropolygons of one grid leave in one pixel, merged: the
@@ -684,7 +678,7 @@ impl<'a> BucketState<'a> {
         for py in py0..py1 {
             let row = (py - s.y0) as usize * s.w;
             for px in px0..px1 {
-                m = m.max(self.pixel_max_z[row + (px - s.x0) as usize]);
+                m = m.max(self.buf.pixel_max_z[row + (px - s.x0) as usize]);
                 if m == f32::INFINITY {
                     return m;
                 }
@@ -729,7 +723,7 @@ impl<'a> BucketState<'a> {
                         self.add_frag(f.pixel as usize, 0, f.mask, f.z, f.c, f.o, matte);
                     }
                     frags.clear();
-                    self.frag_pool.push(frags);
+                    self.buf.frag_pool.push(frags);
                     continue;
                 }
             };
@@ -790,32 +784,32 @@ impl<'a> BucketState<'a> {
     /// the queue then culls — `othreshold` turns hundreds of faint layers
     /// into occlusion.
     fn flush_pixel(&mut self, p: usize, front: f32) {
-        let mut list = std::mem::take(&mut self.lists[p]);
+        let mut list = std::mem::take(&mut self.buf.lists[p]);
         if list.is_empty() {
-            self.lists[p] = list;
+            self.buf.lists[p] = list;
             return;
         }
         let ns = self.samples.ns;
-        let sorted = (self.sorted_len[p] as usize).min(list.len());
+        let sorted = (self.buf.sorted_len[p] as usize).min(list.len());
         if list.len() > 1 && sorted < list.len() {
             // By depth, then arrival (deterministic for equal depths). The
             // points held from the last flush are in that order already:
             // only the new ones are sorted (8-byte keys), then merged in.
             let key = |h: &Hit, i: usize| (u64::from(depth_key(h.z)) << 32) | i as u64;
-            self.keys.clear();
-            self.keys.extend(list[sorted..].iter().enumerate().map(|(i, h)| key(h, sorted + i)));
-            self.keys.sort_unstable();
-            self.order.clear();
+            self.buf.keys.clear();
+            self.buf.keys.extend(list[sorted..].iter().enumerate().map(|(i, h)| key(h, sorted + i)));
+            self.buf.keys.sort_unstable();
+            self.buf.order.clear();
             let mut a = 0;
-            for &k in &self.keys {
+            for &k in &self.buf.keys {
                 while a < sorted && key(&list[a], a) < k {
-                    self.order.push(list[a]);
+                    self.buf.order.push(list[a]);
                     a += 1;
                 }
-                self.order.push(list[(k & 0xffff_ffff) as usize]);
+                self.buf.order.push(list[(k & 0xffff_ffff) as usize]);
             }
-            self.order.extend_from_slice(&list[a..sorted]);
-            std::mem::swap(&mut list, &mut self.order);
+            self.buf.order.extend_from_slice(&list[a..sorted]);
+            std::mem::swap(&mut list, &mut self.buf.order);
         }
         // Opaque enough in every channel: 1 - trans >= othreshold, that is
         // trans <= 1 - othreshold (the unused lane always passes).
@@ -832,7 +826,7 @@ impl<'a> BucketState<'a> {
             let g = p * groups + h.group as usize;
             let base = p * ns + h.group as usize * 64;
             // Samples already opaque enough take nothing more.
-            let mut m = h.mask & !self.done[g];
+            let mut m = h.mask & !self.buf.done[g];
             let colour = [h.c[0], h.c[1], h.c[2], 0.0];
             let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
             let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
@@ -840,7 +834,7 @@ impl<'a> BucketState<'a> {
                 let bit = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let s = base + bit;
-                let acc = &mut self.acc[s];
+                let acc = &mut self.buf.acc[s];
                 // A point of the same primitive at (nearly) the same
                 // depth is the overlap of neighbouring micropolygons:
                 // count it once.
@@ -858,9 +852,9 @@ impl<'a> BucketState<'a> {
                 acc.last_z = h.z;
                 acc.last_prim = h.prim;
                 if (0..4).all(|k| acc.trans[k] <= limit[k]) {
-                    self.done[g] |= 1 << bit;
-                    if h.z < self.opaque_z[s] {
-                        self.opaque_z[s] = h.z;
+                    self.buf.done[g] |= 1 << bit;
+                    if h.z < self.buf.opaque_z[s] {
+                        self.buf.opaque_z[s] = h.z;
                         became_opaque = true;
                     }
                 }
@@ -875,19 +869,19 @@ impl<'a> BucketState<'a> {
         let mut kept = 0;
         for i in behind..list.len() {
             let h = list[i];
-            let mask = h.mask & !self.done[p * groups + h.group as usize];
+            let mask = h.mask & !self.buf.done[p * groups + h.group as usize];
             if mask != 0 {
                 list[kept] = Hit { mask, ..h };
                 kept += 1;
             }
         }
         list.truncate(kept);
-        self.sorted_len[p] = kept as u32;
+        self.buf.sorted_len[p] = kept as u32;
         // Flush this pixel again after PIXEL_FLUSH_AT new points, or when its
         // held points have doubled, whichever is later: each point is
         // sorted O(1) times.
-        self.next_flush[p] = (kept + PIXEL_FLUSH_AT).max(2 * kept) as u32;
-        self.lists[p] = list;
+        self.buf.next_flush[p] = (kept + PIXEL_FLUSH_AT).max(2 * kept) as u32;
+        self.buf.lists[p] = list;
     }
 
     /// Bounds a piece and queues it, unless it is outside the bucket or
@@ -1210,12 +1204,12 @@ impl<'a> BucketState<'a> {
             return;
         }
         let base = pixel * self.samples.ns + group * 64;
-        if z >= self.pixel_min_z[pixel] {
+        if z >= self.buf.pixel_min_z[pixel] {
             let mut m = mask;
             while m != 0 {
                 let b = m.trailing_zeros() as usize;
                 m &= m - 1;
-                if z >= self.opaque_z[base + b] {
+                if z >= self.buf.opaque_z[base + b] {
                     mask &= !(1u64 << b);
                 }
             }
@@ -1229,13 +1223,13 @@ impl<'a> BucketState<'a> {
             while m != 0 {
                 let b = m.trailing_zeros() as usize;
                 m &= m - 1;
-                self.opaque_z[base + b] = z;
+                self.buf.opaque_z[base + b] = z;
             }
             self.update_pixel_max(pixel);
         }
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
-        self.lists[pixel].push(Hit {
+        self.buf.lists[pixel].push(Hit {
             prim: self.prim_id,
             mask,
             group: group as u8,
@@ -1244,7 +1238,7 @@ impl<'a> BucketState<'a> {
             c: c.to_array(),
             o: o.to_array(),
         });
-        if self.lists[pixel].len() >= self.next_flush[pixel] as usize {
+        if self.buf.lists[pixel].len() >= self.buf.next_flush[pixel] as usize {
             self.flush_pixel(pixel, self.front);
         }
     }
@@ -1265,9 +1259,9 @@ impl<'a> BucketState<'a> {
     #[allow(clippy::too_many_arguments)]
     fn merge_frag(&mut self, pixel: usize, mask: u64, n: f32, z: f32, c: Vec3, o: Vec3, (zlo, zhi): (f32, f32), front: bool) {
         let eps = 1e-5 * zhi.abs().max(1.0);
-        let mut at = self.merged_head[pixel];
+        let mut at = self.buf.merged_head[pixel];
         while at != u32::MAX {
-            let m = &mut self.merged[at as usize];
+            let m = &mut self.buf.merged[at as usize];
             if m.front == front && zlo <= m.zhi + eps && zhi >= m.zlo - eps {
                 m.mask |= mask;
                 m.n += n;
@@ -1280,9 +1274,9 @@ impl<'a> BucketState<'a> {
             }
             at = m.next;
         }
-        self.merged.push(Merged {
+        self.buf.merged.push(Merged {
             pixel: pixel as u32,
-            next: self.merged_head[pixel],
+            next: self.buf.merged_head[pixel],
             mask,
             n,
             z: z * n,
@@ -1292,7 +1286,7 @@ impl<'a> BucketState<'a> {
             zhi,
             front,
         });
-        self.merged_head[pixel] = (self.merged.len() - 1) as u32;
+        self.buf.merged_head[pixel] = (self.buf.merged.len() - 1) as u32;
     }
 
     /// Stores the merged fragments of the grid just sampled, in the order
@@ -1310,9 +1304,9 @@ impl<'a> BucketState<'a> {
     /// behind them is composited (and more of those behind samples already
     /// opaque are dropped as they arrive, not stored).
     fn emit_merged(&mut self, matte: bool) {
-        let merged = std::mem::take(&mut self.merged);
+        let merged = std::mem::take(&mut self.buf.merged);
         for m in &merged {
-            self.merged_head[m.pixel as usize] = u32::MAX;
+            self.buf.merged_head[m.pixel as usize] = u32::MAX;
         }
         let frag = |m: &Merged| {
             let inv = 1.0 / m.n;
@@ -1333,7 +1327,7 @@ impl<'a> BucketState<'a> {
             let k = merged.len().div_ceil(DEFER_CHUNK);
             let scale = if zhi > zlo { k as f32 / (zhi - zlo) } else { 0.0 };
             let mut slabs: Vec<(f32, Vec<Frag>)> = (0..k)
-                .map(|_| (f32::INFINITY, self.frag_pool.pop().unwrap_or_else(|| Vec::with_capacity(2 * DEFER_CHUNK))))
+                .map(|_| (f32::INFINITY, self.buf.frag_pool.pop().unwrap_or_else(|| Vec::with_capacity(2 * DEFER_CHUNK))))
                 .collect();
             for m in &merged {
                 let f = frag(m);
@@ -1346,21 +1340,21 @@ impl<'a> BucketState<'a> {
             }
             for (zmin, frags) in slabs {
                 if frags.is_empty() {
-                    self.frag_pool.push(frags);
+                    self.buf.frag_pool.push(frags);
                 } else {
                     self.deferred.push((zmin, frags, matte));
                 }
             }
         }
-        self.merged = merged;
-        self.merged.clear();
+        self.buf.merged = merged;
+        self.buf.merged.clear();
     }
 
     fn update_pixel_max(&mut self, pixel: usize) {
         let ns = self.samples.ns;
-        let zs = &self.opaque_z[pixel * ns..(pixel + 1) * ns];
-        self.pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        self.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
+        let zs = &self.buf.opaque_z[pixel * ns..(pixel + 1) * ns];
+        self.buf.pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        self.buf.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
     }
 
     /// Marks the pixels that the outline of the grid's sampled
@@ -1378,7 +1372,7 @@ impl<'a> BucketState<'a> {
     fn mark_outline(&mut self, grid: &Grid, raster: &[Vec3], winding: &[i8]) {
         self.grid_serial = self.grid_serial.wrapping_add(1);
         if self.grid_serial == 0 {
-            self.outline.fill(0);
+            self.buf.outline.fill(0);
             self.grid_serial = 1;
         }
         let (nu, nv) = (grid.nu, grid.nv);
@@ -1410,7 +1404,7 @@ impl<'a> BucketState<'a> {
                 let px1 = (ifloor(x1) + 1).min(sx1);
                 let row = (py - sy0) as usize * w;
                 for px in px0..px1 {
-                    self.outline[row + (px - sx0) as usize] = serial;
+                    self.buf.outline[row + (px - sx0) as usize] = serial;
                 }
             }
         };
@@ -1473,7 +1467,7 @@ impl<'a> BucketState<'a> {
 
     fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
-        let mut behind = std::mem::take(&mut self.grid_scratch.behind);
+        let mut behind = std::mem::take(&mut self.buf.behind);
         behind.clear();
         behind.extend((0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)));
         let two_sided = prim.attrs.sides != 1;
@@ -1490,13 +1484,13 @@ impl<'a> BucketState<'a> {
             let ids = corners(i, j);
             !ids.iter().any(|&k| behind[k]) && (two_sided || ng_facing(grid, &ids))
         };
-        let mut shapes = std::mem::take(&mut self.grid_scratch.shapes);
+        let mut shapes = std::mem::take(&mut self.buf.shapes);
         shapes.clear();
         shapes.extend((0..nv - 1)
             .flat_map(|j| (0..nu - 1).map(move |i| (i, j)))
             .map(|(i, j)| sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))))
             );
-        let mut winding = std::mem::take(&mut self.grid_scratch.winding);
+        let mut winding = std::mem::take(&mut self.buf.winding);
         winding.clear();
         winding.extend(shapes
             .iter()
@@ -1566,7 +1560,7 @@ impl<'a> BucketState<'a> {
                             // outline, the covered samples give it, valued at
                             // their centroid (z, Ci and Oi are linear over
                             // each triangle: the mean of the samples' own).
-                            let (mask, cx, cy) = if self.outline[pixel] != serial {
+                            let (mask, cx, cy) = if self.buf.outline[pixel] != serial {
                                 if px < c0 || px >= c1 || !quad.holds_centre(px, py) {
                                     continue;
                                 }
@@ -1643,7 +1637,7 @@ impl<'a> BucketState<'a> {
             }
         }
         self.emit_merged(matte);
-        self.grid_scratch = GridScratch { behind, shapes, winding };
+        (self.buf.behind, self.buf.shapes, self.buf.winding) = (behind, shapes, winding);
         self.stats.micropolygons.fetch_add(mpolys, Ordering::Relaxed);
     }
 
@@ -2184,65 +2178,37 @@ fn render_bucket(
         x1: (samples.x0 + samples.w as i64) as f32,
         y1: (samples.y0 + samples.h as i64) as f32,
     };
-    let n = samples.count();
     let npix = samples.w * samples.h;
-    let mut lists = std::mem::take(&mut scratch.lists);
-    lists.resize_with(npix, Vec::new);
+    let mut buf = std::mem::take(scratch);
+    buf.reset(npix, ns);
     let mut st = BucketState {
-        opaque_z: refill(std::mem::take(&mut scratch.opaque_z), n, f32::INFINITY),
-        pixel_max_z: refill(std::mem::take(&mut scratch.pixel_max_z), npix, f32::INFINITY),
-        pixel_min_z: refill(std::mem::take(&mut scratch.pixel_min_z), npix, f32::INFINITY),
         samples,
         region,
-        lists,
-        next_flush: refill(std::mem::take(&mut scratch.next_flush), npix, PIXEL_FLUSH_AT as u32),
-        sorted_len: refill(std::mem::take(&mut scratch.sorted_len), npix, 0),
+        buf,
         front: f32::NEG_INFINITY,
-        keys: std::mem::take(&mut scratch.keys),
-        order: std::mem::take(&mut scratch.order),
         settings,
         camera,
         stats,
         prim_id: 0,
-        acc: refill(std::mem::take(&mut scratch.acc), n, Acc::default()),
-        done: refill(std::mem::take(&mut scratch.done), npix * ns.div_ceil(64), 0),
         points: 0,
-        merged: std::mem::take(&mut scratch.merged),
-        merged_head: refill(std::mem::take(&mut scratch.merged_head), npix, u32::MAX),
-        outline: refill(std::mem::take(&mut scratch.outline), npix, 0),
         grid_serial: 0,
         deferred: Vec::new(),
-        frag_pool: std::mem::take(&mut scratch.frag_pool),
-        grid_scratch: GridScratch::default(),
     };
     st.process_all(prims);
-    for p in 0..st.lists.len() {
+    for p in 0..st.buf.lists.len() {
         st.flush_pixel(p, f32::INFINITY);
     }
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
     // Every list is empty now; their buffers serve the next bucket (less
     // what a dense pixel grew beyond the usual).
-    for l in &mut st.lists {
+    for l in &mut st.buf.lists {
         l.shrink_to(4 * PIXEL_FLUSH_AT);
     }
-    scratch.lists = std::mem::take(&mut st.lists);
-    scratch.keys = std::mem::take(&mut st.keys);
-    scratch.order = std::mem::take(&mut st.order);
-    scratch.merged = std::mem::take(&mut st.merged);
-    scratch.frag_pool = std::mem::take(&mut st.frag_pool);
-    scratch.opaque_z = std::mem::take(&mut st.opaque_z);
-    scratch.pixel_max_z = std::mem::take(&mut st.pixel_max_z);
-    scratch.pixel_min_z = std::mem::take(&mut st.pixel_min_z);
-    scratch.next_flush = std::mem::take(&mut st.next_flush);
-    scratch.sorted_len = std::mem::take(&mut st.sorted_len);
-    scratch.done = std::mem::take(&mut st.done);
-    scratch.merged_head = std::mem::take(&mut st.merged_head);
-    scratch.outline = std::mem::take(&mut st.outline);
-    let mut values = std::mem::take(&mut scratch.values);
+    let mut buf = st.buf;
+    let mut values = std::mem::take(&mut buf.values);
     values.clear();
-    values.extend(st.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }));
-    scratch.acc = std::mem::take(&mut st.acc);
+    values.extend(buf.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }));
 
     // Filter the samples into the bucket's pixels.
     let s = &st.samples;
@@ -2257,8 +2223,9 @@ fn render_bucket(
         // 2 my + 1 rows of pixels it can reach, found once: a pixel's weights
         // are then products, the same as `weight` gives, bit for bit.
         let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
-        let mut wx = refill(std::mem::take(&mut scratch.wx), values.len() * kx, 0.0f32);
-        let mut wy = refill(std::mem::take(&mut scratch.wy), values.len() * ky, 0.0f32);
+        let (mut wx, mut wy) = (std::mem::take(&mut buf.wx), std::mem::take(&mut buf.wy));
+        refill(&mut wx, values.len() * kx, 0.0f32);
+        refill(&mut wy, values.len() * ky, 0.0f32);
         for qy in s.y0..s.y0 + s.h as i64 {
             for qx in s.x0..s.x0 + s.w as i64 {
                 let i0 = s.index(qx, qy, 0);
@@ -2274,8 +2241,7 @@ fn render_bucket(
             }
         }
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, (dx, dy), _| wx[i * kx + dx] * wy[i * ky + dy]);
-        scratch.wx = wx;
-        scratch.wy = wy;
+        (buf.wx, buf.wy) = (wx, wy);
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
@@ -2287,7 +2253,8 @@ fn render_bucket(
             }
         });
     }
-    scratch.values = values;
+    buf.values = values;
+    *scratch = buf;
     (rgba, zs)
 }
 
