@@ -1308,9 +1308,12 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
         }
+        // The slabs' depth bounds are found from the same depths the
+        // fragments get (bit for bit).
+        let depth = |m: &Merged| m.z * (1.0 / m.n);
         let frag = |m: &Merged| {
             let inv = 1.0 / m.n;
-            Frag { pixel: m.pixel, mask: m.mask, z: m.z * inv, c: m.c * inv, o: m.o * inv }
+            Frag { pixel: m.pixel, mask: m.mask, z: depth(m), c: m.c * inv, o: m.o * inv }
         };
         if merged.len() <= DEFER_CHUNK {
             for m in &merged {
@@ -1320,7 +1323,7 @@ impl<'a> BucketState<'a> {
         } else {
             let (mut zlo, mut zhi) = (f32::INFINITY, f32::NEG_INFINITY);
             for m in &merged {
-                let z = m.z / m.n;
+                let z = depth(m);
                 zlo = zlo.min(z);
                 zhi = zhi.max(z);
             }
