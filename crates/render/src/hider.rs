@@ -267,33 +267,16 @@ pub struct Stats {
     pub archives_freed: AtomicU64,
 }
 
-/// A piece waiting in a bucket's queue, nearest first, or a sampled
-/// grid's points waiting to enter the pixel lists.
+/// A piece waiting in a bucket's queue, nearest first.
 struct Work {
     zmin: f32,
     seq: u64,
     prim: u32,
-    task: Task,
-    /// Raster bound; `None` for pieces crossing the eye plane (and for
-    /// points).
+    shape: Arc<Shape>,
+    piece: Piece,
+    depth: u32,
+    /// Raster bound; `None` for pieces crossing the eye plane.
     rect: Option<Rect>,
-}
-
-enum Task {
-    Piece { shape: Arc<Shape>, piece: Piece, depth: u32 },
-    /// Points of a grid sampled earlier, no nearer than the work's
-    /// `zmin` (see [`BucketState::emit_merged`]).
-    Points { frags: Vec<Frag>, matte: bool },
-}
-
-/// A point of a sampled grid, before it enters its pixel's list.
-#[derive(Clone, Copy)]
-struct Frag {
-    pixel: u32,
-    mask: u64,
-    z: f32,
-    c: Vec3,
-    o: Vec3,
 }
 
 impl PartialEq for Work {
@@ -316,9 +299,11 @@ impl Ord for Work {
     }
 }
 
-/// A visible point: one micropolygon seen by one sample.
-#[derive(Clone, Copy, Debug)]
+/// A visible point: what one micropolygon leaves in one pixel.
+#[derive(Clone, Copy, Debug, Default)]
 struct Hit {
+    /// The pixel (its index in the bucket's sample region).
+    pixel: u32,
     /// Which primitive the point belongs to (its index in the bucket's
     /// primitive list; compared only for equality).
     prim: u32,
@@ -483,16 +468,37 @@ impl Samples {
     }
 }
 
+/// Asks the CPU to bring `x` into the cache (a hint: it changes nothing
+/// else).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: PREFETCHT0 only hints the cache. It reads no memory
+    // architecturally, cannot fault (on any address), and has no effect the
+    // program can observe; `x` is besides a live reference. SSE, which the
+    // instruction needs, is part of the x86-64 baseline.
+    #[allow(unsafe_code)]
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((x as *const T).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
+/// Sets a pixel's farthest and nearest opaque depths from its samples'.
+fn update_pixel_max(opaque_z: &[f32], pixel_max_z: &mut [f32], pixel_min_z: &mut [f32], pixel: usize, ns: usize) {
+    let zs = &opaque_z[pixel * ns..(pixel + 1) * ns];
+    pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
+}
+
 /// Bucket-local state while its primitives are processed.
 struct BucketState<'a> {
     samples: Samples,
     region: Rect,
-    /// The bucket's point lists and per-sample and per-pixel arrays (see
-    /// [`Scratch`]).
+    /// The bucket's depth bins of points and its per-sample and per-pixel
+    /// arrays (see [`Scratch`]).
     buf: Scratch,
-    /// No point still to come lies in front of this depth (the nearest
-    /// depth of the piece being processed, less the bounds' margin).
-    front: f32,
     settings: &'a HiderSettings<'a>,
     camera: &'a Camera,
     stats: &'a Stats,
@@ -502,9 +508,8 @@ struct BucketState<'a> {
     points: u64,
     /// Serial of the grid being sampled.
     grid_serial: u32,
-    /// Slabs of the grid just sampled, for the queue: nearest depth,
-    /// points, matte.
-    deferred: Vec<(f32, Vec<Frag>, bool)>,
+    /// How depths map to the bins of `buf.bins` (see [`Bins`]).
+    bins: Bins,
 }
 
 /// A bucket's buffers, which its worker's next bucket takes over (emptied
@@ -513,17 +518,15 @@ struct BucketState<'a> {
 /// worker.
 #[derive(Default)]
 struct Scratch {
-    /// Held visible points, per pixel of the sample region (after a flush,
-    /// the points kept behind the front, in depth order).
-    lists: Vec<Vec<Hit>>,
-    /// Per pixel: the list length at which to flush it next.
-    next_flush: Vec<u32>,
-    /// Per pixel: how many of its held points (the first) are in depth
-    /// order (those kept by the last flush).
-    sorted_len: Vec<u32>,
-    /// Scratch for sorting a pixel's points.
-    keys: Vec<u64>,
-    order: Vec<Hit>,
+    /// The visible points waiting to be composited, by depth (see
+    /// [`Bins`]): per bin, the chunks of `store` holding its points.
+    bins: Vec<Bin>,
+    /// The points, in chunks of [`CHUNK`].
+    store: Vec<Hit>,
+    /// Chunks of `store` free for reuse.
+    free: Vec<u32>,
+    /// Scratch for sorting a bin's points.
+    keys: Vec<u128>,
     /// Nearest opaque depth per sample.
     opaque_z: Vec<f32>,
     /// Farthest of the samples' opaque depths, per pixel.
@@ -545,8 +548,6 @@ struct Scratch {
     /// Per pixel of the region: the serial of the last grid whose outline
     /// reaches it (see [`BucketState::mark_outline`]).
     outline: Vec<u32>,
-    /// Emptied slab buffers, for reuse.
-    frag_pool: Vec<Vec<Frag>>,
     /// Per-grid buffers of [`BucketState::sample_grid`].
     behind: Vec<bool>,
     shapes: Vec<Option<MpShape>>,
@@ -562,9 +563,6 @@ impl Scratch {
     /// Empties the buffers for a bucket of `npix` pixels of `ns` samples.
     fn reset(&mut self, npix: usize, ns: usize) {
         let n = npix * ns;
-        self.lists.resize_with(npix, Vec::new);
-        refill(&mut self.next_flush, npix, PIXEL_FLUSH_AT as u32);
-        refill(&mut self.sorted_len, npix, 0);
         refill(&mut self.opaque_z, n, f32::INFINITY);
         refill(&mut self.pixel_max_z, npix, f32::INFINITY);
         refill(&mut self.pixel_min_z, npix, f32::INFINITY);
@@ -621,13 +619,79 @@ impl Default for Acc {
     }
 }
 
-/// Points per depth slab of a sampled grid (see
-/// [`BucketState::emit_merged`]); grids of fewer points enter the pixel
-/// lists at once.
-const DEFER_CHUNK: usize = 256;
+/// Visible points per chunk of a bucket's point store.
+const CHUNK: usize = 64;
 
-/// Visible points a pixel holds before they are composited and dropped.
-const PIXEL_FLUSH_AT: usize = 64;
+/// Points of its store a worker keeps from bucket to bucket.
+const STORE_KEPT: usize = 1 << 16;
+
+/// The most depth bins a bucket has.
+const MAX_BINS: usize = 4096;
+
+/// Depth keys ([`depth_key`]) that differ only in this many low bits share
+/// a bin: a bin spans 2^-10 of its depth (more when the bucket's depth
+/// range would need more than [`MAX_BINS`]).
+const BIN_SHIFT: u32 = 13;
+
+/// A bucket's visible points wait for compositing in bins by depth: bin `i`
+/// holds the points whose [`depth_key`] shifted right by `shift` is
+/// `base + i` (a constant fraction of their depth wide), those nearer than
+/// the first bin in it and those farther than the last in that. When the
+/// queue's front passes a bin's far edge no point can come in front of its
+/// points any more: the bin is sorted (by pixel, then depth, then arrival)
+/// and composited, and its chunks are freed. So every sample composites its
+/// points front to back, as soon as the front has passed them (and samples
+/// that become opaque cull what lies behind them at once), and a point is
+/// written once, in sequence, into its bin, instead of into a list per
+/// pixel scattered over memory.
+#[derive(Clone, Copy, Default)]
+struct Bins {
+    base: u32,
+    shift: u32,
+    /// Bins in use.
+    n: usize,
+    /// The first bin not yet composited (points that arrive nearer still go
+    /// here).
+    cursor: usize,
+}
+
+impl Bins {
+    /// Bins over depths `lo..=hi` (clamped to the clipping range).
+    fn new(lo: f32, hi: f32, near: f32, far: f32) -> Self {
+        let (lo, hi) = (lo.max(near), hi.min(far));
+        // (Also when either is NaN.)
+        if lo.partial_cmp(&hi).is_none_or(|o| o == std::cmp::Ordering::Greater) {
+            return Bins { base: 0, shift: 31, n: 1, cursor: 0 };
+        }
+        let (klo, khi) = (depth_key(lo), depth_key(hi));
+        let mut shift = BIN_SHIFT;
+        while ((khi >> shift) - (klo >> shift)) as usize >= MAX_BINS {
+            shift += 1;
+        }
+        Bins { base: klo >> shift, shift, n: ((khi >> shift) - (klo >> shift)) as usize + 1, cursor: 0 }
+    }
+
+    /// The bin a point at depth `z` goes to.
+    #[inline]
+    fn of(&self, z: f32) -> usize {
+        let i = ((depth_key(z) >> self.shift).saturating_sub(self.base) as usize).min(self.n - 1);
+        i.max(self.cursor)
+    }
+
+    /// Bins wholly nearer than `front` end before this one.
+    #[inline]
+    fn passed(&self, front: f32) -> usize {
+        ((depth_key(front) >> self.shift).saturating_sub(self.base) as usize).min(self.n)
+    }
+}
+
+/// The points of one depth bin: the chunks of the store that hold them, in
+/// arrival order, the last one filled up to `len % CHUNK`.
+#[derive(Default)]
+struct Bin {
+    chunks: Vec<u32>,
+    len: usize,
+}
 
 const MAX_SPLIT_DEPTH: u32 = 28;
 
@@ -695,19 +759,21 @@ impl<'a> BucketState<'a> {
     fn process_all(&mut self, prims: &[&PrimInstance]) {
         let mut queue = BinaryHeap::new();
         let mut seq = 0u64;
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         for (i, &p) in prims.iter().enumerate() {
-            self.enqueue(&mut queue, &mut seq, i as u32, p, p.shape.clone(), p.piece, 0);
-        }
-        loop {
-            // Points of the grid just sampled wait for their depth.
-            for (zmin, frags, matte) in self.deferred.drain(..) {
-                seq += 1;
-                queue.push(Reverse(Work { zmin, seq, prim: self.prim_id, task: Task::Points { frags, matte }, rect: None }));
+            if let Some((zmin, zmax)) = self.enqueue(&mut queue, &mut seq, i as u32, p, p.shape.clone(), p.piece, 0) {
+                lo = lo.min(zmin);
+                hi = hi.max(zmax);
             }
-            let Some(Reverse(w)) = queue.pop() else { break };
+        }
+        self.bins = Bins::new(lo, hi, self.camera.near, self.camera.far);
+        self.buf.bins.resize_with(self.bins.n.max(self.buf.bins.len()), Bin::default);
+        while let Some(Reverse(w)) = queue.pop() {
             // Every point still to come lies at or behind this piece's
-            // nearest depth (less the bounds' rounding margin).
-            self.front = w.zmin - 1e-4 * w.zmin.abs() - 1e-6;
+            // nearest depth (less the bounds' rounding margin): the bins
+            // nearer than that are final.
+            let front = w.zmin - 1e-4 * w.zmin.abs() - 1e-6;
+            self.composite_upto(self.bins.passed(front));
             let prim = prims[w.prim as usize];
             if let Some(r) = &w.rect {
                 if w.zmin > self.max_opaque_z(r) {
@@ -716,17 +782,7 @@ impl<'a> BucketState<'a> {
                 }
             }
             self.prim_id = w.prim;
-            let (shape, piece, depth) = match w.task {
-                Task::Piece { shape, piece, depth } => (shape, piece, depth),
-                Task::Points { mut frags, matte } => {
-                    for f in &frags {
-                        self.add_frag(f.pixel as usize, 0, f.mask, f.z, f.c, f.o, matte);
-                    }
-                    frags.clear();
-                    self.buf.frag_pool.push(frags);
-                    continue;
-                }
-            };
+            let Work { shape, piece, depth, .. } = w;
             let surf = shape.surface();
             let defaults = DiceDefaults { color: prim.attrs.color, opacity: prim.attrs.opacity, st: prim.attrs.st };
             if let Some(grid) = surf.dice_points(&prim.camera_from_object, &defaults) {
@@ -776,116 +832,98 @@ impl<'a> BucketState<'a> {
         }
     }
 
-    /// Composites, front to back, every point held for pixel `p` no farther
-    /// than `front` (none can come in front of those any more), and drops
-    /// them. Called when the pixel's list grows (so that a pixel covered by
-    /// many layers composites them early) and at the end of the bucket.
-    /// Samples that become opaque enough hide everything behind them, which
-    /// the queue then culls — `othreshold` turns hundreds of faint layers
-    /// into occlusion.
-    fn flush_pixel(&mut self, p: usize, front: f32) {
-        let mut list = std::mem::take(&mut self.buf.lists[p]);
-        if list.is_empty() {
-            self.buf.lists[p] = list;
-            return;
-        }
+    /// Composites the bins before bin `end` (see [`Bins`]), each sorted by
+    /// pixel, then depth, then arrival: every sample takes its points front
+    /// to back. Samples that become opaque enough (`othreshold`) take
+    /// nothing more and hide everything behind them, which the queue then
+    /// culls — `othreshold` turns hundreds of faint layers into occlusion.
+    fn composite_upto(&mut self, end: usize) {
         let ns = self.samples.ns;
-        let sorted = (self.buf.sorted_len[p] as usize).min(list.len());
-        if list.len() > 1 && sorted < list.len() {
-            // By depth, then arrival (deterministic for equal depths). The
-            // points held from the last flush are in that order already:
-            // only the new ones are sorted (8-byte keys), then merged in.
-            let key = |h: &Hit, i: usize| (u64::from(depth_key(h.z)) << 32) | i as u64;
-            self.buf.keys.clear();
-            self.buf.keys.extend(list[sorted..].iter().enumerate().map(|(i, h)| key(h, sorted + i)));
-            self.buf.keys.sort_unstable();
-            self.buf.order.clear();
-            let mut a = 0;
-            for &k in &self.buf.keys {
-                while a < sorted && key(&list[a], a) < k {
-                    self.buf.order.push(list[a]);
-                    a += 1;
-                }
-                self.buf.order.push(list[(k & 0xffff_ffff) as usize]);
-            }
-            self.buf.order.extend_from_slice(&list[a..sorted]);
-            std::mem::swap(&mut list, &mut self.buf.order);
-        }
+        let groups = ns.div_ceil(64);
         // Opaque enough in every channel: 1 - trans >= othreshold, that is
         // trans <= 1 - othreshold (the unused lane always passes).
         let t = self.settings.othreshold.to_array();
         let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
-        let groups = ns.div_ceil(64);
-        let mut became_opaque = false;
-        let mut behind = list.len();
-        for (i, h) in list.iter().enumerate() {
-            if h.z > front {
-                behind = i;
-                break;
+        while self.bins.cursor < end {
+            let b = self.bins.cursor;
+            self.bins.cursor += 1;
+            let bin = std::mem::take(&mut self.buf.bins[b]);
+            if bin.len == 0 {
+                self.buf.bins[b] = bin;
+                continue;
             }
-            let g = p * groups + h.group as usize;
-            let base = p * ns + h.group as usize * 64;
-            // Samples already opaque enough take nothing more.
-            let mut m = h.mask & !self.buf.done[g];
-            let colour = [h.c[0], h.c[1], h.c[2], 0.0];
-            let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
-            let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
-            while m != 0 {
-                let bit = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let s = base + bit;
-                let acc = &mut self.buf.acc[s];
-                // A point of the same primitive at (nearly) the same
-                // depth is the overlap of neighbouring micropolygons:
-                // count it once.
-                if h.prim == acc.last_prim && h.z - acc.last_z <= 1e-5 * h.z.abs().max(1.0) {
-                    continue;
+            let buf = &mut self.buf;
+            let at = |i: usize| bin.chunks[i / CHUNK] as usize * CHUNK + i % CHUNK;
+            buf.keys.clear();
+            buf.keys.extend((0..bin.len).map(|i| {
+                let h = &buf.store[at(i)];
+                (u128::from(h.pixel) << 64) | (u128::from(depth_key(h.z)) << 32) | i as u128
+            }));
+            buf.keys.sort_unstable();
+            let mut opaque_pixel = u32::MAX;
+            for (j, &k) in buf.keys.iter().enumerate() {
+                // The point eight ahead and its samples, fetched early: the
+                // bin's points are read in sort order (scattered over its
+                // chunks) and their pixels' samples are spread over the
+                // bucket.
+                if let Some(&ahead) = buf.keys.get(j + 8) {
+                    prefetch(&buf.store[at(ahead as u32 as usize)]);
+                    prefetch(&buf.acc[((ahead >> 64) as usize) * ns]);
                 }
-                if acc.z == f32::INFINITY {
-                    acc.z = h.z;
+                let h = buf.store[at(k as u32 as usize)];
+                if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
+                    update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
+                    opaque_pixel = u32::MAX;
                 }
-                for k in 0..4 {
-                    acc.c[k] += acc.trans[k] * colour[k];
-                    acc.a[k] += acc.trans[k] * alpha[k];
-                    acc.trans[k] *= clear[k];
-                }
-                acc.last_z = h.z;
-                acc.last_prim = h.prim;
-                if (0..4).all(|k| acc.trans[k] <= limit[k]) {
-                    self.buf.done[g] |= 1 << bit;
-                    if h.z < self.buf.opaque_z[s] {
-                        self.buf.opaque_z[s] = h.z;
-                        became_opaque = true;
+                let p = h.pixel as usize;
+                let g = p * groups + h.group as usize;
+                let base = p * ns + h.group as usize * 64;
+                // Samples already opaque enough take nothing more.
+                let mut m = h.mask & !buf.done[g];
+                let colour = [h.c[0], h.c[1], h.c[2], 0.0];
+                let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
+                let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
+                while m != 0 {
+                    let bit = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let s = base + bit;
+                    let acc = &mut buf.acc[s];
+                    // A point of the same primitive at (nearly) the same
+                    // depth is the overlap of neighbouring micropolygons:
+                    // count it once.
+                    if h.prim == acc.last_prim && h.z - acc.last_z <= 1e-5 * h.z.abs().max(1.0) {
+                        continue;
+                    }
+                    if acc.z == f32::INFINITY {
+                        acc.z = h.z;
+                    }
+                    for k in 0..4 {
+                        acc.c[k] += acc.trans[k] * colour[k];
+                        acc.a[k] += acc.trans[k] * alpha[k];
+                        acc.trans[k] *= clear[k];
+                    }
+                    acc.last_z = h.z;
+                    acc.last_prim = h.prim;
+                    if (0..4).all(|k| acc.trans[k] <= limit[k]) {
+                        buf.done[g] |= 1 << bit;
+                        if h.z < buf.opaque_z[s] {
+                            buf.opaque_z[s] = h.z;
+                            opaque_pixel = h.pixel;
+                        }
                     }
                 }
             }
-        }
-        if became_opaque {
-            self.update_pixel_max(p);
-        }
-        // Points behind the front stay (in depth order), less the samples
-        // that are done (they take nothing more): in a pixel that thousands
-        // of transparent layers cover, the held points die with its samples.
-        let mut kept = 0;
-        for i in behind..list.len() {
-            let h = list[i];
-            let mask = h.mask & !self.buf.done[p * groups + h.group as usize];
-            if mask != 0 {
-                list[kept] = Hit { mask, ..h };
-                kept += 1;
+            if opaque_pixel != u32::MAX {
+                update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
             }
+            let Bin { mut chunks, .. } = bin;
+            buf.free.append(&mut chunks);
+            buf.bins[b] = Bin { chunks, len: 0 };
         }
-        list.truncate(kept);
-        self.buf.sorted_len[p] = kept as u32;
-        // Flush this pixel again after PIXEL_FLUSH_AT new points, or when its
-        // held points have doubled, whichever is later: each point is
-        // sorted O(1) times.
-        self.buf.next_flush[p] = (kept + PIXEL_FLUSH_AT).max(2 * kept) as u32;
-        self.buf.lists[p] = list;
     }
 
     /// Bounds a piece and queues it, unless it is outside the bucket or
-    /// the clipping range.
+    /// the clipping range; gives its depth range when queued.
     #[allow(clippy::too_many_arguments)]
     fn enqueue(
         &self,
@@ -896,20 +934,21 @@ impl<'a> BucketState<'a> {
         shape: Arc<Shape>,
         piece: Piece,
         depth: u32,
-    ) {
+    ) -> Option<(f32, f32)> {
         let cb = shape.surface().bound(&piece).transform(&prim.camera_from_object).expand(prim.attrs.displacement_bound);
-        let Some(rb) = raster_bound(self.camera, &cb) else { return };
+        let rb = raster_bound(self.camera, &cb)?;
         let (rect, zmin) = match rb {
             Some((r, zmin, _)) => {
                 if !r.overlaps(&self.region) {
-                    return;
+                    return None;
                 }
                 (Some(r), zmin)
             }
             None => (None, cb.min.z),
         };
         *seq += 1;
-        queue.push(Reverse(Work { zmin, seq: *seq, prim: id, task: Task::Piece { shape, piece, depth }, rect }));
+        queue.push(Reverse(Work { zmin, seq: *seq, prim: id, shape, piece, depth, rect }));
+        Some((zmin, cb.max.z))
     }
 
     /// A whole sphere of at most [`DISK_RADIUS`] pixels' radius (times
@@ -1229,18 +1268,20 @@ impl<'a> BucketState<'a> {
         }
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
-        self.buf.lists[pixel].push(Hit {
-            prim: self.prim_id,
-            mask,
-            group: group as u8,
-            matte,
-            z,
-            c: c.to_array(),
-            o: o.to_array(),
-        });
-        if self.buf.lists[pixel].len() >= self.buf.next_flush[pixel] as usize {
-            self.flush_pixel(pixel, self.front);
+        let hit = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, z, c: c.to_array(), o: o.to_array() };
+        let bin = &mut self.buf.bins[self.bins.of(z)];
+        let i = bin.len % CHUNK;
+        if i == 0 {
+            let chunk = self.buf.free.pop().unwrap_or_else(|| {
+                let n = self.buf.store.len();
+                self.buf.store.resize(n + CHUNK, Hit::default());
+                (n / CHUNK) as u32
+            });
+            bin.chunks.push(chunk);
         }
+        let chunk = bin.chunks[bin.len / CHUNK] as usize;
+        bin.len += 1;
+        self.buf.store[chunk * CHUNK + i] = hit;
     }
 
     /// Takes what one micropolygon of the grid being sampled leaves in a
@@ -1291,73 +1332,19 @@ impl<'a> BucketState<'a> {
 
     /// Stores the merged fragments of the grid just sampled, in the order
     /// they were made.
-    ///
-    /// A large grid's points are split by depth into slabs of about
-    /// [`DEFER_CHUNK`] points, each queued at its nearest depth: a point
-    /// enters its pixel's list only when the queue's front reaches the
-    /// slab, not when the grid is sampled. Where thousands of glow spheres
-    /// overlap, the far side of each one would otherwise wait in the pixel
-    /// lists while every sphere in front of it is processed, and those
-    /// lists (scattered over memory) outgrow the caches: the slabs are
-    /// written and read in order instead. The compositing order is
-    /// unchanged: the points still reach their lists before any point
-    /// behind them is composited (and more of those behind samples already
-    /// opaque are dropped as they arrive, not stored).
     fn emit_merged(&mut self, matte: bool) {
         let merged = std::mem::take(&mut self.buf.merged);
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
-        }
-        // The slabs' depth bounds are found from the same depths the
-        // fragments get (bit for bit).
-        let depth = |m: &Merged| m.z * (1.0 / m.n);
-        let frag = |m: &Merged| {
             let inv = 1.0 / m.n;
-            Frag { pixel: m.pixel, mask: m.mask, z: depth(m), c: m.c * inv, o: m.o * inv }
-        };
-        if merged.len() <= DEFER_CHUNK {
-            for m in &merged {
-                let f = frag(m);
-                self.add_frag(f.pixel as usize, 0, f.mask, f.z, f.c, f.o, matte);
-            }
-        } else {
-            let (mut zlo, mut zhi) = (f32::INFINITY, f32::NEG_INFINITY);
-            for m in &merged {
-                let z = depth(m);
-                zlo = zlo.min(z);
-                zhi = zhi.max(z);
-            }
-            let k = merged.len().div_ceil(DEFER_CHUNK);
-            let scale = if zhi > zlo { k as f32 / (zhi - zlo) } else { 0.0 };
-            let mut slabs: Vec<(f32, Vec<Frag>)> = (0..k)
-                .map(|_| (f32::INFINITY, self.buf.frag_pool.pop().unwrap_or_else(|| Vec::with_capacity(2 * DEFER_CHUNK))))
-                .collect();
-            for m in &merged {
-                let f = frag(m);
-                // NaN depths (none reach here from finite raster points)
-                // go to the first slab.
-                let i = (((f.z - zlo) * scale) as usize).min(k - 1);
-                let slab = &mut slabs[i];
-                slab.0 = slab.0.min(f.z);
-                slab.1.push(f);
-            }
-            for (zmin, frags) in slabs {
-                if frags.is_empty() {
-                    self.buf.frag_pool.push(frags);
-                } else {
-                    self.deferred.push((zmin, frags, matte));
-                }
-            }
+            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, m.c * inv, m.o * inv, matte);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
     }
 
     fn update_pixel_max(&mut self, pixel: usize) {
-        let ns = self.samples.ns;
-        let zs = &self.buf.opaque_z[pixel * ns..(pixel + 1) * ns];
-        self.buf.pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        self.buf.pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
+        update_pixel_max(&self.buf.opaque_z, &mut self.buf.pixel_max_z, &mut self.buf.pixel_min_z, pixel, self.samples.ns);
     }
 
     /// Marks the pixels that the outline of the grid's sampled
@@ -2188,26 +2175,24 @@ fn render_bucket(
         samples,
         region,
         buf,
-        front: f32::NEG_INFINITY,
         settings,
         camera,
         stats,
         prim_id: 0,
         points: 0,
         grid_serial: 0,
-        deferred: Vec::new(),
+        bins: Bins::default(),
     };
     st.process_all(prims);
-    for p in 0..st.buf.lists.len() {
-        st.flush_pixel(p, f32::INFINITY);
-    }
+    st.composite_upto(st.bins.n);
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
-    // Every list is empty now; their buffers serve the next bucket (less
-    // what a dense pixel grew beyond the usual).
-    for l in &mut st.buf.lists {
-        l.shrink_to(4 * PIXEL_FLUSH_AT);
-    }
+    // Every bin is empty now; the store serves the next bucket (less what a
+    // dense bucket grew beyond the usual).
+    st.buf.store.truncate(STORE_KEPT);
+    st.buf.store.shrink_to(STORE_KEPT);
+    st.buf.free.clear();
+    st.buf.free.extend(0..(st.buf.store.len() / CHUNK) as u32);
     let mut buf = st.buf;
     let mut values = std::mem::take(&mut buf.values);
     values.clear();

@@ -218,12 +218,13 @@ fn a_closed_surface_is_covered_across_its_seams() {
 #[test]
 fn a_steep_layer_composites_in_depth_order_among_many() {
     // A transparent red square tilted in depth (z = 5 + 1.5 x) among 150
-    // faint blue squares facing the camera, one every 0.05 in depth, so that
-    // pixels are flushed (every 64 new points) while layers are still to
-    // come. The tilted square is one grid (one bucket, a large grid size:
-    // no seams between grids), whose 10000 points wait in depth slabs, each
-    // queued at its nearest depth: they must still be composited after the
-    // layers in front of them and before those behind. Where m layers are
+    // faint blue squares facing the camera, one every 0.05 in depth. The
+    // tilted square is one grid (one bucket, a large grid size: no seams
+    // between grids), sampled when the queue reaches its nearest corner;
+    // its 10000 points wait in some 600 depth bins, which are composited
+    // one by one as the queue's front passes them, between the layers: the
+    // points must still be composited after the layers in front of them
+    // and before those behind. Where m layers are
     // in front of it, its red is (1 - 0.01)^m 0.3. (Across a seam between
     // two grids of a surface this steep, a sample on the shared edge can
     // take a point of each: their depths, at each side's centroid, differ
