@@ -69,10 +69,11 @@ pub struct Options {
     /// `Option "limits" "bucketsize"`. The default is 48 x 48: each bucket
     /// dices and shades the pieces that reach it (and samples a margin of
     /// the filter's half width), so pieces that straddle buckets are
-    /// shaded once per bucket. On the seed frame, one thread: 16 x 16 took
-    /// 15.1 s and 107 MiB, 32 x 32 9.6 s and 140 MiB, 64 x 64 8.3 s and
-    /// 215 MiB, 128 x 128 8.5 s and 318 MiB; two threads: 32 x 32 5.4 s
-    /// and 157 MiB, 48 x 48 4.7 s and 229 MiB, 64 x 64 4.7 s and 327 MiB.
+    /// shaded once per bucket. On the seed frame (two threads, the points
+    /// waiting in depth bins), 48, 64, 96 and 128 pixels took 7.8, 7.1, 8.3
+    /// and 8.3 s of CPU, within this machine's noise, and 83, 101, 127 and
+    /// 151 MiB. (One bucket for the whole frame dices 2.2x fewer grids and
+    /// 1.24x fewer micropolygons, for the same CPU time.)
     pub bucket_size: (usize, usize),
     /// `Option "limits" "gridsize"`: most micropolygons per grid.
     pub grid_size: usize,

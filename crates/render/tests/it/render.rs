@@ -262,6 +262,47 @@ fn a_steep_layer_composites_in_depth_order_among_many() {
 }
 
 #[test]
+fn points_within_one_depth_bin_composite_in_depth_order() {
+    // The same as above, within a depth range of 0.003: a bucket's points
+    // wait in bins 2^-10 of their depth wide (0.005 at depth 5), so that
+    // the tilted square's points and the ten layers' all share a bin or
+    // two. The square is sampled first (its nearest corner is nearest);
+    // its points that lie behind a layer arrive before that layer's, and
+    // the bin's sort must still put them after. A bin of some 40000
+    // points spans many chunks of the store, too.
+    let (od, op) = (0.05f64, 0.3f64);
+    let layers: Vec<f64> = (0..10).map(|i| 5.00065 + 0.0003 * i as f64).collect();
+    let header = HEADER
+        .replace("Format 200 200 1", "Format 100 100 1")
+        .replace("Display", "Option \"limits\" \"bucketsize\" [100 100] \"gridsize\" [100000]\nDisplay");
+    let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nColor 0 0 1\nOpacity {od} {od} {od}\n");
+    for z in layers.iter().rev() {
+        rib.push_str(&format!("Polygon \"P\" [-2 -2 {z}  2 -2 {z}  2 2 {z}  -2 2 {z}]\n"));
+    }
+    rib.push_str(&format!("Color 1 0 0\nOpacity {op} {op} {op}\nPolygon \"P\" [-1 -1 5.0005  1 -1 5.0035  1 1 5.0035  -1 1 5.0005]\nWorldEnd\n"));
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let fb = &c.frames[0].image;
+    let mut checked = 0;
+    for px in 0..100 {
+        // The square's depth at the pixel's centre; across the pixel it
+        // varies by 3e-5.
+        let zp = 5.0005 + 0.0015 * (1.0 + (-1.0 + (px as f64 + 0.5) / 50.0));
+        if layers.iter().any(|z| (z - zp).abs() < 2e-5) {
+            continue;
+        }
+        let m = layers.iter().filter(|&&z| z < zp).count();
+        let want = (1.0 - od).powi(m as i32) * op;
+        for py in (0..100).step_by(3) {
+            let got = f64::from(fb.rgba[(py * fb.width + px) * 4]);
+            assert!((got - want).abs() < 1e-4, "pixel ({px}, {py}): red {got}, expected {want} ({m} layers in front)");
+            checked += 1;
+        }
+    }
+    assert!(checked > 2500, "{checked} pixels checked");
+}
+
+#[test]
 fn small_spheres_cover_their_disks() {
     // Spheres of 0.7 to 6 pixels' radius (the seed's stars are about one):
     // diced by size alone they would be a few flat facets covering as
