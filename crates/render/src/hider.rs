@@ -485,6 +485,48 @@ fn prefetch<T>(x: &T) {
     let _ = x;
 }
 
+// The bucket's hot loops, compiled twice: for the x86-64 baseline and with
+// AVX2 and FMA, picked at run time by what the CPU has. Each method below
+// calls its `_mv` function, whose copies inline the method's `_body` (and
+// the small helpers marked `inline(always)`) with their own instruction
+// set: wider vectors and three-operand forms, 8% less CPU on the seed frame.
+// The pixels are the same bit for bit: Rust never fuses a multiply and an
+// add by itself, and this code calls no `mul_add`.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn process_all_mv<'a>(st: &mut BucketState<'a>, prims: &[&PrimInstance]) {
+    st.process_all_body(prims)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn composite_upto_mv<'a>(st: &mut BucketState<'a>, end: usize) {
+    st.composite_upto_body(end)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn shade_and_sample_mv<'a>(st: &mut BucketState<'a>, prim: &PrimInstance, grid: Grid) {
+    st.shade_and_sample_body(prim, grid)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn sample_grid_mv<'a>(st: &mut BucketState<'a>, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
+    st.sample_grid_body(prim, grid, sh, raster, visible)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn visible_micropolygons_mv<'a>(st: &BucketState<'a>, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
+    st.visible_micropolygons_body(grid, raster)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn mark_outline_mv<'a>(st: &mut BucketState<'a>, grid: &Grid, raster: &[Vec3], winding: &[i8]) {
+    st.mark_outline_body(grid, raster, winding)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn bucket_window_mv<'a>(st: &BucketState<'a>, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
+    st.bucket_window_body(surf, piece, prim, n, rect)
+}
+
 /// Sets a pixel's farthest and nearest opaque depths from its samples'.
 fn update_pixel_max(opaque_z: &[f32], pixel_max_z: &mut [f32], pixel_min_z: &mut [f32], pixel: usize, ns: usize) {
     let zs = &opaque_z[pixel * ns..(pixel + 1) * ns];
@@ -732,6 +774,7 @@ fn raster_bound(camera: &Camera, b: &Bound3) -> Option<Option<(Rect, f32, f32)>>
 impl<'a> BucketState<'a> {
     /// Farthest opaque depth over the pixels of `r` (infinity if any
     /// sample there is still open).
+    #[inline(always)]
     fn max_opaque_z(&self, r: &Rect) -> f32 {
         let s = &self.samples;
         let px0 = ifloor(r.x0).max(s.x0);
@@ -757,6 +800,11 @@ impl<'a> BucketState<'a> {
     /// A primitive's id (for merging its duplicate points) is its index
     /// in `prims`, the bucket's list.
     fn process_all(&mut self, prims: &[&PrimInstance]) {
+        process_all_mv(self, prims)
+    }
+
+    #[inline(always)]
+    fn process_all_body(&mut self, prims: &[&PrimInstance]) {
         let mut queue = BinaryHeap::new();
         let mut seq = 0u64;
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -838,6 +886,11 @@ impl<'a> BucketState<'a> {
     /// nothing more and hide everything behind them, which the queue then
     /// culls — `othreshold` turns hundreds of faint layers into occlusion.
     fn composite_upto(&mut self, end: usize) {
+        composite_upto_mv(self, end)
+    }
+
+    #[inline(always)]
+    fn composite_upto_body(&mut self, end: usize) {
         let ns = self.samples.ns;
         let groups = ns.div_ceil(64);
         // Opaque enough in every channel: 1 - trans >= othreshold, that is
@@ -1024,7 +1077,12 @@ impl<'a> BucketState<'a> {
     /// The whole grid when the piece lies inside the region, crosses the
     /// eye plane, or is displaced (displacement moves its micropolygons
     /// after this test).
-    fn bucket_window(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, (nu, nv): (usize, usize), rect: &Rect) -> [usize; 4] {
+    fn bucket_window(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
+        bucket_window_mv(self, surf, piece, prim, n, rect)
+    }
+
+    #[inline(always)]
+    fn bucket_window_body(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, (nu, nv): (usize, usize), rect: &Rect) -> [usize; 4] {
         let whole = [0, nu, 0, nv];
         let g = &self.region;
         let inside = rect.x0 - 0.01 >= g.x0 && rect.x1 + 0.01 < g.x1 && rect.y0 - 0.01 >= g.y0 && rect.y1 + 0.01 < g.y1;
@@ -1120,7 +1178,12 @@ impl<'a> BucketState<'a> {
 
     /// Moves the grid to camera space, orients its normals, shades it and
     /// samples it.
-    fn shade_and_sample(&mut self, prim: &PrimInstance, mut grid: Grid) {
+    fn shade_and_sample(&mut self, prim: &PrimInstance, grid: Grid) {
+        shade_and_sample_mv(self, prim, grid)
+    }
+
+    #[inline(always)]
+    fn shade_and_sample_body(&mut self, prim: &PrimInstance, mut grid: Grid) {
         let m = prim.camera_from_object;
         let nm = Mat3::from_mat4(m).inverse().transpose();
         let flip = (Mat3::from_mat4(m).determinant() < 0.0) != prim.attrs.inside;
@@ -1208,6 +1271,11 @@ impl<'a> BucketState<'a> {
     /// Per micropolygon of a (camera-space) grid: whether some pixel it
     /// reaches is not opaque in front of its nearest corner.
     fn visible_micropolygons(&self, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
+        visible_micropolygons_mv(self, grid, raster)
+    }
+
+    #[inline(always)]
+    fn visible_micropolygons_body(&self, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
         let (nu, nv) = (grid.nu, grid.nv);
         let near = self.camera.near.max(1e-6);
         let mut out = Vec::with_capacity((nu - 1) * (nv - 1));
@@ -1237,6 +1305,7 @@ impl<'a> BucketState<'a> {
     /// samples it covers as a mask, with one depth and color. A fragment
     /// stands for up to 64 samples, so large transparent micropolygons cost
     /// one stored point per pixel instead of one per sample.
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, z: f32, c: Vec3, o: Vec3, matte: bool) {
         if z < self.camera.near || z > self.camera.far {
@@ -1297,6 +1366,7 @@ impl<'a> BucketState<'a> {
     /// merge: the same winding (the two sides of a silhouette fold stay
     /// apart) and touching depth ranges (other layers of a folded grid
     /// stay apart).
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn merge_frag(&mut self, pixel: usize, mask: u64, n: f32, z: f32, c: Vec3, o: Vec3, (zlo, zhi): (f32, f32), front: bool) {
         let eps = 1e-5 * zhi.abs().max(1.0);
@@ -1332,6 +1402,7 @@ impl<'a> BucketState<'a> {
 
     /// Stores the merged fragments of the grid just sampled, in the order
     /// they were made.
+    #[inline(always)]
     fn emit_merged(&mut self, matte: bool) {
         let merged = std::mem::take(&mut self.buf.merged);
         for m in &merged {
@@ -1360,6 +1431,11 @@ impl<'a> BucketState<'a> {
     /// raster bound (widened past the edge tolerance): a superset of those
     /// it crosses.
     fn mark_outline(&mut self, grid: &Grid, raster: &[Vec3], winding: &[i8]) {
+        mark_outline_mv(self, grid, raster, winding)
+    }
+
+    #[inline(always)]
+    fn mark_outline_body(&mut self, grid: &Grid, raster: &[Vec3], winding: &[i8]) {
         self.grid_serial = self.grid_serial.wrapping_add(1);
         if self.grid_serial == 0 {
             self.buf.outline.fill(0);
@@ -1456,6 +1532,11 @@ impl<'a> BucketState<'a> {
     }
 
     fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
+        sample_grid_mv(self, prim, grid, sh, raster, visible)
+    }
+
+    #[inline(always)]
+    fn sample_grid_body(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
         let (nu, nv) = (grid.nu, grid.nv);
         let mut behind = std::mem::take(&mut self.buf.behind);
         behind.clear();
@@ -1695,6 +1776,7 @@ struct MpShape {
 
 impl MpShape {
     /// From the grid-order corners (i, j), (i+1, j), (i, j+1), (i+1, j+1).
+    #[inline(always)]
     fn new(q: &[Vec3; 4]) -> Self {
         let ring = [q[0], q[1], q[3], q[2]];
         let edge = |a: Vec3, b: Vec3, c: Vec3| (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
@@ -1744,6 +1826,7 @@ struct Tri {
 }
 
 impl Tri {
+    #[inline(always)]
     fn new(a: Vec3, b: Vec3, c: Vec3) -> Tri {
         let (bx, by, cx, cy) = (b.x - a.x, b.y - a.y, c.x - a.x, c.y - a.y);
         let area = bx * cy - by * cx;
@@ -1806,6 +1889,7 @@ struct Quad {
 impl Quad {
     /// `ring`: the corners in order around the quad; `turn[e]`: the doubled
     /// signed area of the triangle (ring[e], ring[e+1], ring[e+2]).
+    #[inline(always)]
     fn new(ring: &[Vec3; 4], turn: &[f32; 4]) -> Self {
         let sign = if turn[0] > 0.0 { 1.0 } else { -1.0 };
         let o = (ring[0].x, ring[0].y);
@@ -1831,6 +1915,7 @@ impl Quad {
 
     /// The same for a (non-degenerate) triangle: its three edges, and a
     /// fourth plane that every sample passes.
+    #[inline(always)]
     fn triangle(v: &[Vec3; 3]) -> Self {
         let area = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[1].y - v[0].y) * (v[2].x - v[0].x);
         let sign = if area > 0.0 { 1.0 } else { -1.0 };
@@ -1861,7 +1946,7 @@ impl Quad {
     /// Pixels of row `py` within `px0..px1` whose centres may be inside:
     /// a range holding every `px` for which [`Quad::holds_centre`] is true
     /// (widened by one pixel each side for the rounding of the division).
-    #[inline]
+    #[inline(always)]
     fn centre_span(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
         let ry = py as f32 + 0.5 - self.origin.1;
         let (mut lo, mut hi) = (px0 as f32 + 0.5 - self.origin.0, px1 as f32 - 0.5 - self.origin.0);
@@ -1885,7 +1970,7 @@ impl Quad {
 
     /// The samples of pixel (px, py) inside the quad, and their centroid
     /// (raster coordinates); `None` when there are none.
-    #[inline(never)]
+    #[inline(always)]
     fn cover(&self, samples: &Samples, px: i64, py: i64) -> Option<(u64, f32, f32)> {
         let (rx, ry) = (px as f32 - self.origin.0, py as f32 - self.origin.1);
         let base: [f32; 4] = std::array::from_fn(|e| self.planes[e][0] * rx + self.planes[e][1] * ry + self.planes[e][2]);
@@ -2144,15 +2229,17 @@ pub fn render(
 }
 
 /// Renders one bucket of the primitives that reach it (nearest first).
-fn render_bucket(
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn render_bucket<'s>(
     prims: &[&PrimInstance],
     camera: &Camera,
-    settings: &HiderSettings<'_>,
+    settings: &HiderSettings<'s>,
     stats: &Stats,
-    (px0, px1, py0, py1): (usize, usize, usize, usize),
-    (mx, my): (i64, i64),
+    tile: (usize, usize, usize, usize),
+    margin: (i64, i64),
     scratch: &mut Scratch,
 ) -> (Vec<f32>, Vec<f32>) {
+    let ((px0, px1, py0, py1), (mx, my)) = (tile, margin);
     let ns = settings.xsamples * settings.ysamples;
     let samples = Samples::new(
         px0 as i64 - mx,
@@ -2251,6 +2338,7 @@ fn render_bucket(
 /// it, `weight(i, (px - qx + mx, py - qy + my), (cx, cy))` weighing sample
 /// `i` of pixel (qx, qy) for the pixel centred at (cx, cy); its depth is the
 /// nearest of its own samples'.
+#[inline(always)]
 fn filter_tile(
     s: &Samples,
     values: &[SampleValue],
