@@ -66,14 +66,16 @@ pub struct Options {
     pub quantize_z: QuantizeSpec,
     /// `Display` requests of the frame.
     pub displays: Vec<DisplaySpec>,
-    /// `Option "limits" "bucketsize"`. The default is 48 x 48: each bucket
+    /// `Option "limits" "bucketsize"`. The default is 64 x 64: each bucket
     /// dices and shades the pieces that reach it (and samples a margin of
     /// the filter's half width), so pieces that straddle buckets are
     /// shaded once per bucket. On the seed frame (two threads, the points
-    /// waiting in depth bins), 48, 64, 96 and 128 pixels took 7.8, 7.1, 8.3
-    /// and 8.3 s of CPU, within this machine's noise, and 83, 101, 127 and
-    /// 151 MiB. (One bucket for the whole frame dices 2.2x fewer grids and
-    /// 1.24x fewer micropolygons, for the same CPU time.)
+    /// waiting in depth bins; best and median of 5 runs taken in turns),
+    /// 48 took 7.83 and 8.28 s of CPU, 64 7.17 and 7.88 s, for 83 and
+    /// 101 MiB (96 and 128: no faster, 127 and 151 MiB); the same pixels.
+    /// With the seed's shaders, 48 and 64 are within 2%. (One bucket for
+    /// the whole frame dices 2.2x fewer grids and 1.24x fewer
+    /// micropolygons, for the same CPU time.)
     pub bucket_size: (usize, usize),
     /// `Option "limits" "gridsize"`: most micropolygons per grid.
     pub grid_size: usize,
@@ -113,7 +115,7 @@ impl Default for Options {
             quantize_color: QuantizeSpec { one: 255, min: 0, max: 255, dither: 0.5 },
             quantize_z: QuantizeSpec { one: 0, min: 0, max: 0, dither: 0.0 },
             displays: Vec::new(),
-            bucket_size: (48, 48),
+            bucket_size: (64, 64),
             grid_size: 256,
             othreshold: Vec3::splat(0.996),
             archive_path: vec![".".to_string()],
