@@ -311,7 +311,12 @@ struct Hit {
     mask: u64,
     group: u8,
     matte: bool,
+    /// The screen winding of its micropolygons (see [`Merged`]).
+    front: bool,
     z: f32,
+    /// The depth range of its micropolygons.
+    zlo: f32,
+    zhi: f32,
     c: [f32; 3],
     o: [f32; 3],
 }
@@ -650,14 +655,26 @@ struct Acc {
     trans: [f32; 4],
     /// Depth of the first point composited.
     z: f32,
-    /// The last point composited, to merge duplicates across flushes.
-    last_z: f32,
+    /// The last point composited (its primitive, depth range and winding),
+    /// to count the overlap of neighbouring micropolygons once.
     last_prim: u32,
+    last_zlo: f32,
+    last_zhi: f32,
+    last_front: bool,
 }
 
 impl Default for Acc {
     fn default() -> Self {
-        Acc { c: [0.0; 4], a: [0.0; 4], trans: [1.0; 4], z: f32::INFINITY, last_z: f32::NEG_INFINITY, last_prim: u32::MAX }
+        Acc {
+            c: [0.0; 4],
+            a: [0.0; 4],
+            trans: [1.0; 4],
+            z: f32::INFINITY,
+            last_prim: u32::MAX,
+            last_zlo: f32::INFINITY,
+            last_zhi: f32::NEG_INFINITY,
+            last_front: false,
+        }
     }
 }
 
@@ -936,15 +953,17 @@ impl<'a> BucketState<'a> {
                 let colour = [h.c[0], h.c[1], h.c[2], 0.0];
                 let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
                 let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
+                let eps = 1e-5 * h.zhi.abs().max(1.0);
                 while m != 0 {
                     let bit = m.trailing_zeros() as usize;
                     m &= m - 1;
                     let s = base + bit;
                     let acc = &mut buf.acc[s];
-                    // A point of the same primitive at (nearly) the same
-                    // depth is the overlap of neighbouring micropolygons:
-                    // count it once.
-                    if h.prim == acc.last_prim && h.z - acc.last_z <= 1e-5 * h.z.abs().max(1.0) {
+                    // A point of the same primitive, of the same winding and
+                    // a depth range that meets the last one's, is the
+                    // overlap of neighbouring micropolygons (two grids'
+                    // along the edge they share): count it once.
+                    if h.prim == acc.last_prim && h.front == acc.last_front && h.zlo <= acc.last_zhi + eps && h.zhi >= acc.last_zlo - eps {
                         continue;
                     }
                     if acc.z == f32::INFINITY {
@@ -955,8 +974,7 @@ impl<'a> BucketState<'a> {
                         acc.a[k] += acc.trans[k] * alpha[k];
                         acc.trans[k] *= clear[k];
                     }
-                    acc.last_z = h.z;
-                    acc.last_prim = h.prim;
+                    (acc.last_prim, acc.last_zlo, acc.last_zhi, acc.last_front) = (h.prim, h.zlo, h.zhi, h.front);
                     if (0..4).all(|k| acc.trans[k] <= limit[k]) {
                         buf.done[g] |= 1 << bit;
                         if h.z < buf.opaque_z[s] {
@@ -1302,12 +1320,13 @@ impl<'a> BucketState<'a> {
     }
 
     /// Stores what one micropolygon (or point) leaves in one pixel: the
-    /// samples it covers as a mask, with one depth and color. A fragment
+    /// samples it covers as a mask, with one depth and color (and the depth
+    /// range and winding of the micropolygons it stands for). A fragment
     /// stands for up to 64 samples, so large transparent micropolygons cost
     /// one stored point per pixel instead of one per sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, z: f32, c: Vec3, o: Vec3, matte: bool) {
+    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool) {
         if z < self.camera.near || z > self.camera.far {
             return;
         }
@@ -1337,7 +1356,7 @@ impl<'a> BucketState<'a> {
         }
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
-        let hit = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, z, c: c.to_array(), o: o.to_array() };
+        let hit = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, front, z, zlo, zhi, c: c.to_array(), o: o.to_array() };
         let bin = &mut self.buf.bins[self.bins.of(z)];
         let i = bin.len % CHUNK;
         if i == 0 {
@@ -1408,7 +1427,7 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
             let inv = 1.0 / m.n;
-            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, m.c * inv, m.o * inv, matte);
+            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
@@ -1700,7 +1719,7 @@ impl<'a> BucketState<'a> {
                             if ns <= 64 {
                                 self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
                             } else {
-                                self.add_frag(pixel, group, mask, zs * inv, c, o, matte);
+                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte);
                             }
                         }
                     }
@@ -1742,7 +1761,7 @@ impl<'a> BucketState<'a> {
                             }
                         }
                         if mask != 0 {
-                            self.add_frag(pixel, group, mask, c.z, col, opa, prim.attrs.matte);
+                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte);
                         }
                     }
                 }

@@ -225,10 +225,9 @@ fn a_steep_layer_composites_in_depth_order_among_many() {
     // one by one as the queue's front passes them, between the layers: the
     // points must still be composited after the layers in front of them
     // and before those behind. Where m layers are
-    // in front of it, its red is (1 - 0.01)^m 0.3. (Across a seam between
-    // two grids of a surface this steep, a sample on the shared edge can
-    // take a point of each: their depths, at each side's centroid, differ
-    // by more than the duplicate test allows.)
+    // in front of it, its red is (1 - 0.01)^m 0.3. (Seams between grids
+    // of a surface this steep: see
+    // `a_steep_surface_split_into_grids_is_one_layer_across_its_seams`.)
     let (od, op) = (0.01f64, 0.3f64);
     let layers: Vec<f64> = (0..150).map(|i| 2.013 + 0.05 * i as f64).collect();
     let header = HEADER
@@ -300,6 +299,40 @@ fn points_within_one_depth_bin_composite_in_depth_order() {
         }
     }
     assert!(checked > 2500, "{checked} pixels checked");
+}
+
+#[test]
+fn a_steep_surface_split_into_grids_is_one_layer_across_its_seams() {
+    // A transparent square tilted in depth (z = 5 + 3 x) diced into many
+    // small grids (gridsize 16). A sample on the edge two grids share is
+    // covered by a micropolygon of each; the two points, valued at their
+    // own micropolygons' centroids, are up to a micropolygon's depth
+    // range apart, and must still count once: every pixel inside the
+    // square is one layer, red = alpha = o. (Counted twice, a seam sample
+    // would be o + (1 - o) o.)
+    let o = 0.3f64;
+    let header = HEADER
+        .replace("Format 200 200 1", "Format 100 100 1")
+        .replace("Display", "Option \"limits\" \"gridsize\" [16]\nDisplay");
+    let rib = format!(
+        "{header}WorldBegin\nSurface \"constant\"\nColor 1 0 0\nOpacity {o} {o} {o}\nPolygon \"P\" [-1.5 -1.5 0.5  1.5 -1.5 9.5  1.5 1.5 9.5  -1.5 1.5 0.5]\nWorldEnd\n"
+    );
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let f = &c.frames[0];
+    let grids = f.stats.grids.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(grids > 50, "{grids} grids");
+    let fb = &f.image;
+    let mut worst = 0.0f64;
+    for py in 0..100 {
+        for px in 0..100 {
+            for ch in [0, 3] {
+                let got = f64::from(fb.rgba[(py * fb.width + px) * 4 + ch]);
+                worst = worst.max((got - o).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-4, "worst pixel off by {worst}");
 }
 
 #[test]
