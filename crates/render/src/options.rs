@@ -73,7 +73,8 @@ pub struct Options {
     /// waiting in depth bins; best and median of 5 runs taken in turns),
     /// 48 took 7.83 and 8.28 s of CPU, 64 7.17 and 7.88 s, for 83 and
     /// 101 MiB (96 and 128: no faster, 127 and 151 MiB); the same pixels.
-    /// With the seed's shaders, 48 and 64 are within 2%. (One bucket for
+    /// A later series of 4 had them within its noise (7.8 and 8.4 s, 7.5
+    /// and 8.0 s), and so are they with the seed's shaders. (One bucket for
     /// the whole frame dices 2.2x fewer grids and 1.24x fewer
     /// micropolygons, for the same CPU time.)
     pub bucket_size: (usize, usize),
