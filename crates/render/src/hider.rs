@@ -572,8 +572,13 @@ struct Scratch {
     store: Vec<Hit>,
     /// Chunks of `store` free for reuse.
     free: Vec<u32>,
-    /// Scratch for sorting a bin's points.
+    /// Scratch for sorting a bin's points: their keys (pixel, depth,
+    /// arrival), per pixel the last of its points (`u32::MAX` when none)
+    /// with `next` chaining them, and the pixels they reach.
     keys: Vec<u128>,
+    pix_head: Vec<u32>,
+    next: Vec<u32>,
+    touched: Vec<u32>,
     /// Nearest opaque depth per sample.
     opaque_z: Vec<f32>,
     /// Farthest of the samples' opaque depths, per pixel.
@@ -616,6 +621,7 @@ impl Scratch {
         refill(&mut self.acc, n, Acc::default());
         refill(&mut self.done, npix * ns.div_ceil(64), 0);
         refill(&mut self.merged_head, npix, u32::MAX);
+        refill(&mut self.pix_head, npix, u32::MAX);
         refill(&mut self.outline, npix, 0);
     }
 }
@@ -697,8 +703,9 @@ const BIN_SHIFT: u32 = 13;
 /// `base + i` (a constant fraction of their depth wide), those nearer than
 /// the first bin in it and those farther than the last in that. When the
 /// queue's front passes a bin's far edge no point can come in front of its
-/// points any more: the bin is sorted (by pixel, then depth, then arrival)
-/// and composited, and its chunks are freed. So every sample composites its
+/// points any more: the bin is sorted (by pixel, then depth, then arrival:
+/// its points are chained per pixel, then each pixel's few are sorted) and
+/// composited, and its chunks are freed. So every sample composites its
 /// points front to back, as soon as the front has passed them (and samples
 /// that become opaque cull what lies behind them at once), and a point is
 /// written once, in sequence, into its bin, instead of into a list per
@@ -924,12 +931,33 @@ impl<'a> BucketState<'a> {
             }
             let buf = &mut self.buf;
             let at = |i: usize| bin.chunks[i / CHUNK] as usize * CHUNK + i % CHUNK;
+            // The bin's points by pixel (a list per pixel, through `next`),
+            // then each pixel's by depth and arrival: only the order within
+            // a pixel matters, and a pixel holds a few of a bin's points.
             buf.keys.clear();
-            buf.keys.extend((0..bin.len).map(|i| {
-                let h = &buf.store[at(i)];
-                (u128::from(h.pixel) << 64) | (u128::from(depth_key(h.z)) << 32) | i as u128
-            }));
-            buf.keys.sort_unstable();
+            buf.next.clear();
+            let mut touched = std::mem::take(&mut buf.touched);
+            touched.clear();
+            for i in 0..bin.len {
+                let p = buf.store[at(i)].pixel as usize;
+                let head = buf.pix_head[p];
+                if head == u32::MAX {
+                    touched.push(p as u32);
+                }
+                buf.next.push(head);
+                buf.pix_head[p] = i as u32;
+            }
+            for &p in &touched {
+                let start = buf.keys.len();
+                let mut i = std::mem::replace(&mut buf.pix_head[p as usize], u32::MAX);
+                while i != u32::MAX {
+                    let z = buf.store[at(i as usize)].z;
+                    buf.keys.push((u128::from(p) << 64) | (u128::from(depth_key(z)) << 32) | u128::from(i));
+                    i = buf.next[i as usize];
+                }
+                buf.keys[start..].sort_unstable();
+            }
+            buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
             for (j, &k) in buf.keys.iter().enumerate() {
                 // The point eight ahead and its samples, fetched early: the
