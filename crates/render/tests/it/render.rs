@@ -215,38 +215,30 @@ fn a_closed_surface_is_covered_across_its_seams() {
     }
 }
 
-#[test]
-fn a_steep_layer_composites_in_depth_order_among_many() {
-    // A transparent red square tilted in depth (z = 5 + 1.5 x) among 150
-    // faint blue squares facing the camera, one every 0.05 in depth. The
-    // tilted square is one grid (one bucket, a large grid size: no seams
-    // between grids), sampled when the queue reaches its nearest corner;
-    // its 10000 points wait in some 600 depth bins, which are composited
-    // one by one as the queue's front passes them, between the layers: the
-    // points must still be composited after the layers in front of them
-    // and before those behind. Where m layers are
-    // in front of it, its red is (1 - 0.01)^m 0.3. (Seams between grids
-    // of a surface this steep: see
-    // `a_steep_surface_split_into_grids_is_one_layer_across_its_seams`.)
-    let (od, op) = (0.01f64, 0.3f64);
-    let layers: Vec<f64> = (0..150).map(|i| 2.013 + 0.05 * i as f64).collect();
+/// Renders a red square of opacity `op`, tilted in depth from `z0` (at
+/// x = -1) to `z1` (at x = 1), among faint blue squares of opacity `od`
+/// facing the camera at depths `layers` (written in that order), the square
+/// one grid in one bucket; checks every third pixel of each column against
+/// the analytic red (1 - od)^m op, m the layers in front of the square's
+/// depth at the column's centre, and skips the columns with a layer within
+/// `ambiguous` of that depth (the square's depth varies across a pixel).
+/// Gives the pixels checked.
+fn tilted_square_among_layers(layers: &[f64], (od, op): (f64, f64), (z0, z1): (f64, f64), ambiguous: f64) -> usize {
     let header = HEADER
         .replace("Format 200 200 1", "Format 100 100 1")
         .replace("Display", "Option \"limits\" \"bucketsize\" [100 100] \"gridsize\" [100000]\nDisplay");
     let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nColor 0 0 1\nOpacity {od} {od} {od}\n");
-    for z in &layers {
+    for z in layers {
         rib.push_str(&format!("Polygon \"P\" [-2 -2 {z}  2 -2 {z}  2 2 {z}  -2 2 {z}]\n"));
     }
-    rib.push_str(&format!("Color 1 0 0\nOpacity {op} {op} {op}\nPolygon \"P\" [-1 -1 3.5  1 -1 6.5  1 1 6.5  -1 1 3.5]\nWorldEnd\n"));
+    rib.push_str(&format!("Color 1 0 0\nOpacity {op} {op} {op}\nPolygon \"P\" [-1 -1 {z0}  1 -1 {z1}  1 1 {z1}  -1 1 {z0}]\nWorldEnd\n"));
     let c = render(&rib);
     assert!(c.errors.is_empty(), "{:?}", c.errors);
     let fb = &c.frames[0].image;
     let mut checked = 0;
     for px in 0..100 {
-        // The square's depth at the pixel's centre; across the pixel it
-        // varies by 0.03, so pixels with a layer that near are ambiguous.
-        let zp = 5.0 + 1.5 * (-1.0 + (px as f64 + 0.5) / 50.0);
-        if layers.iter().any(|z| (z - zp).abs() < 0.016) {
+        let zp = z0 + (z1 - z0) * (px as f64 + 0.5) / 100.0;
+        if layers.iter().any(|z| (z - zp).abs() < ambiguous) {
             continue;
         }
         let m = layers.iter().filter(|&&z| z < zp).count();
@@ -257,6 +249,24 @@ fn a_steep_layer_composites_in_depth_order_among_many() {
             checked += 1;
         }
     }
+    checked
+}
+
+#[test]
+fn a_steep_layer_composites_in_depth_order_among_many() {
+    // A transparent red square tilted in depth (z = 5 + 1.5 x) among 150
+    // faint blue squares facing the camera, one every 0.05 in depth. The
+    // tilted square is one grid (one bucket, a large grid size: no seams
+    // between grids), sampled when the queue reaches its nearest corner;
+    // its 10000 points wait in some 600 depth bins, which are composited
+    // one by one as the queue's front passes them, between the layers: the
+    // points must still be composited after the layers in front of them
+    // and before those behind. Where m layers are in front of it, its red
+    // is (1 - 0.01)^m 0.3; across a pixel its depth varies by 0.03. (Seams
+    // between grids of a surface this steep: see
+    // `a_steep_surface_split_into_grids_is_one_layer_across_its_seams`.)
+    let layers: Vec<f64> = (0..150).map(|i| 2.013 + 0.05 * i as f64).collect();
+    let checked = tilted_square_among_layers(&layers, (0.01, 0.3), (3.5, 6.5), 0.016);
     assert!(checked > 500, "{checked} pixels checked");
 }
 
@@ -268,36 +278,10 @@ fn points_within_one_depth_bin_composite_in_depth_order() {
     // two. The square is sampled first (its nearest corner is nearest);
     // its points that lie behind a layer arrive before that layer's, and
     // the bin's sort must still put them after. A bin of some 40000
-    // points spans many chunks of the store, too.
-    let (od, op) = (0.05f64, 0.3f64);
-    let layers: Vec<f64> = (0..10).map(|i| 5.00065 + 0.0003 * i as f64).collect();
-    let header = HEADER
-        .replace("Format 200 200 1", "Format 100 100 1")
-        .replace("Display", "Option \"limits\" \"bucketsize\" [100 100] \"gridsize\" [100000]\nDisplay");
-    let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nColor 0 0 1\nOpacity {od} {od} {od}\n");
-    for z in layers.iter().rev() {
-        rib.push_str(&format!("Polygon \"P\" [-2 -2 {z}  2 -2 {z}  2 2 {z}  -2 2 {z}]\n"));
-    }
-    rib.push_str(&format!("Color 1 0 0\nOpacity {op} {op} {op}\nPolygon \"P\" [-1 -1 5.0005  1 -1 5.0035  1 1 5.0035  -1 1 5.0005]\nWorldEnd\n"));
-    let c = render(&rib);
-    assert!(c.errors.is_empty(), "{:?}", c.errors);
-    let fb = &c.frames[0].image;
-    let mut checked = 0;
-    for px in 0..100 {
-        // The square's depth at the pixel's centre; across the pixel it
-        // varies by 3e-5.
-        let zp = 5.0005 + 0.0015 * (1.0 + (-1.0 + (px as f64 + 0.5) / 50.0));
-        if layers.iter().any(|z| (z - zp).abs() < 2e-5) {
-            continue;
-        }
-        let m = layers.iter().filter(|&&z| z < zp).count();
-        let want = (1.0 - od).powi(m as i32) * op;
-        for py in (0..100).step_by(3) {
-            let got = f64::from(fb.rgba[(py * fb.width + px) * 4]);
-            assert!((got - want).abs() < 1e-4, "pixel ({px}, {py}): red {got}, expected {want} ({m} layers in front)");
-            checked += 1;
-        }
-    }
+    // points spans many chunks of the store, too. Across a pixel the
+    // square's depth varies by 3e-5.
+    let layers: Vec<f64> = (0..10).rev().map(|i| 5.00065 + 0.0003 * i as f64).collect();
+    let checked = tilted_square_among_layers(&layers, (0.05, 0.3), (5.0005, 5.0035), 2e-5);
     assert!(checked > 2500, "{checked} pixels checked");
 }
 
