@@ -588,6 +588,8 @@ struct Scratch {
     pixel_min_z: Vec<f32>,
     /// Per sample: what has been composited so far (front to back).
     acc: Vec<Acc>,
+    /// Per pixel: its pending run of points covering all its samples.
+    segs: Vec<Seg>,
     /// Per pixel and group of 64 samples: those opaque enough
     /// (`othreshold`), which later points no longer change.
     done: Vec<u64>,
@@ -619,6 +621,7 @@ impl Scratch {
         refill(&mut self.pixel_max_z, npix, f32::INFINITY);
         refill(&mut self.pixel_min_z, npix, f32::INFINITY);
         refill(&mut self.acc, n, Acc::default());
+        refill(&mut self.segs, npix, Seg::default());
         refill(&mut self.done, npix * ns.div_ceil(64), 0);
         refill(&mut self.merged_head, npix, u32::MAX);
         refill(&mut self.pix_head, npix, u32::MAX);
@@ -682,6 +685,122 @@ impl Default for Acc {
             last_front: false,
         }
     }
+}
+
+/// A pixel's pending composite of the points that cover all its samples
+/// alike (see [`BucketState::composite_upto`]): a run of such points
+/// composites into this one value, front to back, and the run into each of
+/// the pixel's samples only when it ends — at a point that covers only some
+/// samples, when a sample may have become opaque enough, or at the end of
+/// the bucket. Compositing is associative: the run's colour `c`, alpha `a`
+/// and transmittance `t` do to a sample what its points one by one would
+/// (up to rounding), and most points of glow-like layers cover their whole
+/// pixel, so they cost one vector operation instead of one per sample (and
+/// touch this instead of the samples' accumulators, which outgrow the
+/// cache).
+#[derive(Clone, Copy)]
+struct Seg {
+    c: [f32; 4],
+    a: [f32; 4],
+    t: [f32; 4],
+    /// Per channel, at most the transmittance of every sample of the pixel
+    /// not yet opaque enough: no sample can become opaque enough by the run
+    /// while `tmin * t` is above the limit in some channel.
+    tmin: [f32; 4],
+    /// Depths of the run's first and last points.
+    zfirst: f32,
+    zlast: f32,
+    /// The last point composited into every sample not yet opaque enough
+    /// (valid while `uniform`), as [`Acc`]'s `last_*`.
+    last_prim: u32,
+    last_zlo: f32,
+    last_zhi: f32,
+    last_front: bool,
+    /// Whether a run is pending.
+    active: bool,
+    /// Whether every sample not yet opaque enough had `last_*` as its last
+    /// point before the run: then a point covering the pixel takes the
+    /// duplicate test once, against these, and may join the run.
+    uniform: bool,
+}
+
+impl Default for Seg {
+    fn default() -> Self {
+        Seg {
+            c: [0.0; 4],
+            a: [0.0; 4],
+            t: [1.0; 4],
+            tmin: [1.0; 4],
+            zfirst: f32::INFINITY,
+            zlast: f32::INFINITY,
+            last_prim: u32::MAX,
+            last_zlo: f32::INFINITY,
+            last_zhi: f32::NEG_INFINITY,
+            last_front: false,
+            active: false,
+            uniform: true,
+        }
+    }
+}
+
+/// Composites pixel `p`'s pending run ([`Seg`]) into its samples not yet
+/// opaque enough (`ns <= 64`: one group), marks those that now are, and
+/// ends the run; gives whether an opaque depth changed.
+#[inline(always)]
+fn flush_seg(buf: &mut Scratch, p: usize, ns: usize, limit: &[f32; 4]) -> bool {
+    let seg = &mut buf.segs[p];
+    if !seg.active {
+        return false;
+    }
+    let full = u64::MAX >> (64 - ns);
+    let base = p * ns;
+    let mut m = full & !buf.done[p];
+    let mut tmin = [f32::INFINITY; 4];
+    let mut opaque = false;
+    while m != 0 {
+        let bit = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let s = base + bit;
+        let acc = &mut buf.acc[s];
+        if acc.z == f32::INFINITY {
+            acc.z = seg.zfirst;
+        }
+        for k in 0..4 {
+            acc.c[k] += acc.trans[k] * seg.c[k];
+            acc.a[k] += acc.trans[k] * seg.a[k];
+            acc.trans[k] *= seg.t[k];
+        }
+        (acc.last_prim, acc.last_zlo, acc.last_zhi, acc.last_front) = (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front);
+        if (0..4).all(|k| acc.trans[k] <= limit[k]) {
+            buf.done[p] |= 1 << bit;
+            if seg.zlast < buf.opaque_z[s] {
+                buf.opaque_z[s] = seg.zlast;
+                opaque = true;
+            }
+        } else {
+            tmin = std::array::from_fn(|k| tmin[k].min(acc.trans[k]));
+        }
+    }
+    seg.tmin = tmin;
+    seg.active = false;
+    seg.uniform = true;
+    opaque
+}
+
+/// Per channel, the least transmittance of pixel `p`'s samples not yet
+/// opaque enough (`ns <= 64`).
+#[inline(always)]
+fn live_tmin(buf: &Scratch, p: usize, ns: usize) -> [f32; 4] {
+    let full = u64::MAX >> (64 - ns);
+    let mut m = full & !buf.done[p];
+    let mut tmin = [f32::INFINITY; 4];
+    while m != 0 {
+        let bit = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let acc = &buf.acc[p * ns + bit];
+        tmin = std::array::from_fn(|k| tmin[k].min(acc.trans[k]));
+    }
+    tmin
 }
 
 /// Visible points per chunk of a bucket's point store.
@@ -921,6 +1040,10 @@ impl<'a> BucketState<'a> {
         // trans <= 1 - othreshold (the unused lane always passes).
         let t = self.settings.othreshold.to_array();
         let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
+        // Runs of points covering a whole pixel ([`Seg`]) when a pixel's
+        // samples are one group.
+        let runs = groups == 1;
+        let full = if runs { u64::MAX >> (64 - ns) } else { u64::MAX };
         while self.bins.cursor < end {
             let b = self.bins.cursor;
             self.bins.cursor += 1;
@@ -959,14 +1082,21 @@ impl<'a> BucketState<'a> {
             }
             buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
-            for (j, &k) in buf.keys.iter().enumerate() {
-                // The point eight ahead and its samples, fetched early: the
-                // bin's points are read in sort order (scattered over its
-                // chunks) and their pixels' samples are spread over the
-                // bucket.
-                if let Some(&ahead) = buf.keys.get(j + 8) {
+            let keys = std::mem::take(&mut buf.keys);
+            for (j, &k) in keys.iter().enumerate() {
+                // The point eight ahead and its pixel's run, fetched early,
+                // and the samples of the point four ahead when it covers
+                // only some (its point has arrived by now): the bin's
+                // points are read in sort order (scattered over its
+                // chunks) and their pixels are spread over the bucket.
+                if let Some(&ahead) = keys.get(j + 8) {
                     prefetch(&buf.store[at(ahead as u32 as usize)]);
-                    prefetch(&buf.acc[((ahead >> 64) as usize) * ns]);
+                    prefetch(&buf.segs[(ahead >> 64) as usize]);
+                }
+                if let Some(&ahead) = keys.get(j + 4) {
+                    if !runs || buf.store[at(ahead as u32 as usize)].mask != full {
+                        prefetch(&buf.acc[((ahead >> 64) as usize) * ns]);
+                    }
                 }
                 let h = buf.store[at(k as u32 as usize)];
                 if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
@@ -978,10 +1108,49 @@ impl<'a> BucketState<'a> {
                 let base = p * ns + h.group as usize * 64;
                 // Samples already opaque enough take nothing more.
                 let mut m = h.mask & !buf.done[g];
+                if m == 0 {
+                    continue;
+                }
                 let colour = [h.c[0], h.c[1], h.c[2], 0.0];
                 let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
                 let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
                 let eps = 1e-5 * h.zhi.abs().max(1.0);
+                if runs {
+                    let seg = &mut buf.segs[p];
+                    if h.mask == full && (seg.active || seg.uniform) {
+                        // The point covers the pixel, and every live sample
+                        // last took the same point: the duplicate test is
+                        // the pixel's, and the point joins the run.
+                        if h.prim == seg.last_prim && h.front == seg.last_front && h.zlo <= seg.last_zhi + eps && h.zhi >= seg.last_zlo - eps {
+                            continue;
+                        }
+                        if !seg.active {
+                            (seg.active, seg.c, seg.a, seg.t, seg.zfirst) = (true, [0.0; 4], [0.0; 4], [1.0; 4], h.z);
+                        }
+                        for k in 0..4 {
+                            seg.c[k] += seg.t[k] * colour[k];
+                            seg.a[k] += seg.t[k] * alpha[k];
+                            seg.t[k] *= clear[k];
+                        }
+                        (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front, seg.zlast) = (h.prim, h.zlo, h.zhi, h.front, h.z);
+                        // A sample may be opaque enough now: end the run
+                        // here, so that it culls what lies behind at once.
+                        if (0..4).all(|k| seg.tmin[k] * seg.t[k] <= limit[k]) && flush_seg(buf, p, ns, &limit) {
+                            opaque_pixel = h.pixel;
+                        }
+                        continue;
+                    }
+                    if flush_seg(buf, p, ns, &limit) {
+                        opaque_pixel = h.pixel;
+                    }
+                    m = h.mask & !buf.done[g];
+                }
+                // Whether every live sample takes the point (so that they
+                // all have it as their last), and whether one became
+                // opaque enough (so that the pixel's `tmin` is found anew).
+                let mut all_took = m == full & !buf.done[g];
+                let mut newly_done = false;
+                let mut tmin = if runs { buf.segs[p].tmin } else { [0.0; 4] };
                 while m != 0 {
                     let bit = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -992,6 +1161,7 @@ impl<'a> BucketState<'a> {
                     // overlap of neighbouring micropolygons (two grids'
                     // along the edge they share): count it once.
                     if h.prim == acc.last_prim && h.front == acc.last_front && h.zlo <= acc.last_zhi + eps && h.zhi >= acc.last_zlo - eps {
+                        all_took = false;
                         continue;
                     }
                     if acc.z == f32::INFINITY {
@@ -1005,19 +1175,48 @@ impl<'a> BucketState<'a> {
                     (acc.last_prim, acc.last_zlo, acc.last_zhi, acc.last_front) = (h.prim, h.zlo, h.zhi, h.front);
                     if (0..4).all(|k| acc.trans[k] <= limit[k]) {
                         buf.done[g] |= 1 << bit;
+                        newly_done = true;
                         if h.z < buf.opaque_z[s] {
                             buf.opaque_z[s] = h.z;
                             opaque_pixel = h.pixel;
                         }
+                    } else {
+                        tmin = std::array::from_fn(|k| tmin[k].min(acc.trans[k]));
+                    }
+                }
+                if runs {
+                    if newly_done {
+                        tmin = live_tmin(buf, p, ns);
+                    }
+                    let seg = &mut buf.segs[p];
+                    seg.tmin = tmin;
+                    seg.uniform = all_took;
+                    if all_took {
+                        (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front) = (h.prim, h.zlo, h.zhi, h.front);
                     }
                 }
             }
+            buf.keys = keys;
             if opaque_pixel != u32::MAX {
                 update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
             }
             let Bin { mut chunks, .. } = bin;
             buf.free.append(&mut chunks);
             buf.bins[b] = Bin { chunks, len: 0 };
+        }
+    }
+
+    /// Ends every pixel's pending run of points ([`Seg`]) once the last bin
+    /// is composited.
+    fn end_runs(&mut self) {
+        let ns = self.samples.ns;
+        if ns > 64 {
+            return;
+        }
+        let t = self.settings.othreshold.to_array();
+        let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
+        for p in 0..self.samples.w * self.samples.h {
+            flush_seg(&mut self.buf, p, ns, &limit);
         }
     }
 
@@ -2319,6 +2518,7 @@ fn render_bucket<'s>(
     };
     st.process_all(prims);
     st.composite_upto(st.bins.n);
+    st.end_runs();
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
     // Every bin is empty now; the store serves the next bucket (less what a

@@ -286,6 +286,42 @@ fn points_within_one_depth_bin_composite_in_depth_order() {
 }
 
 #[test]
+fn a_layer_covering_part_of_a_pixel_keeps_its_place_among_whole_ones() {
+    // Three layers of opacity 0.5: red over the whole frame at depth 5,
+    // green left of x = 0.005 at depth 6 (its edge halves pixel column
+    // 100), blue over the whole frame at depth 7. A pixel's points that
+    // cover all its samples composite as one run (not sample by sample);
+    // green's point in column 100 covers only some samples and must end
+    // red's run first, and blue must come after it. Left of the edge green
+    // is 0.25 and blue 0.125, right of it 0 and 0.25; in column 100, where
+    // a fraction f of the samples is green (green = 0.25 f), blue is
+    // 0.25 - 0.125 f. Compositing green before red's run would give green
+    // 0.5 f and the blue of a wrong f.
+    let rib = format!(
+        "{HEADER}WorldBegin\nSurface \"constant\"\nOpacity 0.5 0.5 0.5\n\
+         Color 1 0 0\nPolygon \"P\" [-2 -2 5  2 -2 5  2 2 5  -2 2 5]\n\
+         Color 0 1 0\nPolygon \"P\" [-2 -2 6  0.005 -2 6  0.005 2 6  -2 2 6]\n\
+         Color 0 0 1\nPolygon \"P\" [-2 -2 7  2 -2 7  2 2 7  -2 2 7]\nWorldEnd\n"
+    );
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let f = &c.frames[0];
+    for y in (0..200).step_by(7) {
+        for x in [0, 50, 99, 101, 150, 199] {
+            let [r, g, b, _] = px(f, x, y);
+            let want = if x < 100 { [0.5, 0.25, 0.125] } else { [0.5, 0.0, 0.25] };
+            for (got, want) in [r, g, b].into_iter().zip(want) {
+                assert!((got - want).abs() < 1e-5, "pixel ({x}, {y}): {:?}, expected {want:?}", [r, g, b]);
+            }
+        }
+        let [r, g, b, _] = px(f, 100, y);
+        let frac = 4.0 * g;
+        assert!((0.2..0.8).contains(&frac), "pixel (100, {y}): green {g}");
+        assert!((r - 0.5).abs() < 1e-5 && (b - (0.25 - 0.125 * frac)).abs() < 1e-5, "pixel (100, {y}): {:?}", [r, g, b]);
+    }
+}
+
+#[test]
 fn a_steep_surface_split_into_grids_is_one_layer_across_its_seams() {
     // A transparent square tilted in depth (z = 5 + 3 x) diced into many
     // small grids (gridsize 16). A sample on the edge two grids share is
