@@ -576,6 +576,8 @@ struct Scratch {
     /// arrival), per pixel the last of its points (`u32::MAX` when none)
     /// with `next` chaining them, and the pixels they reach.
     keys: Vec<u128>,
+    /// The bin's points' depth keys, read with their pixels in one pass.
+    zkeys: Vec<u32>,
     pix_head: Vec<u32>,
     next: Vec<u32>,
     touched: Vec<u32>,
@@ -1061,8 +1063,11 @@ impl<'a> BucketState<'a> {
             buf.next.clear();
             let mut touched = std::mem::take(&mut buf.touched);
             touched.clear();
+            buf.zkeys.clear();
             for i in 0..bin.len {
-                let p = buf.store[at(i)].pixel as usize;
+                let h = &buf.store[at(i)];
+                let p = h.pixel as usize;
+                buf.zkeys.push(depth_key(h.z));
                 let head = buf.pix_head[p];
                 if head == u32::MAX {
                     touched.push(p as u32);
@@ -1074,8 +1079,8 @@ impl<'a> BucketState<'a> {
                 let start = buf.keys.len();
                 let mut i = std::mem::replace(&mut buf.pix_head[p as usize], u32::MAX);
                 while i != u32::MAX {
-                    let z = buf.store[at(i as usize)].z;
-                    buf.keys.push((u128::from(p) << 64) | (u128::from(depth_key(z)) << 32) | u128::from(i));
+                    let z = buf.zkeys[i as usize];
+                    buf.keys.push((u128::from(p) << 64) | (u128::from(z) << 32) | u128::from(i));
                     i = buf.next[i as usize];
                 }
                 buf.keys[start..].sort_unstable();
@@ -1600,8 +1605,10 @@ impl<'a> BucketState<'a> {
     }
 
     /// Takes what one micropolygon of the grid being sampled leaves in a
-    /// pixel: `mask` of `n` samples valued at their centroid, from a
-    /// micropolygon of depths `zlo..=zhi` and screen winding `front`.
+    /// pixel on the grid's outline (see [`BucketState::mark_outline`]):
+    /// `mask` of `n` samples valued at their centroid, from a micropolygon
+    /// of depths `zlo..=zhi` and screen winding `front`. (A pixel inside
+    /// the outline takes the one point at its centre directly.)
     ///
     /// Micropolygons of a grid that share a pixel tile it: they are merged
     /// into one point with the union of their samples, valued at the
@@ -1877,14 +1884,15 @@ impl<'a> BucketState<'a> {
                             // outline, the covered samples give it, valued at
                             // their centroid (z, Ci and Oi are linear over
                             // each triangle: the mean of the samples' own).
-                            let (mask, cx, cy) = if self.buf.outline[pixel] != serial {
+                            let inside = self.buf.outline[pixel] != serial;
+                            let (mask, cx, cy) = if inside {
                                 if px < c0 || px >= c1 || !quad.holds_centre(px, py) {
                                     continue;
                                 }
                                 (full, px as f32 + 0.5, py as f32 + 0.5)
                             } else {
                                 let Some(c) = quad.cover(&self.samples, px, py) else { continue };
-                                                                c
+                                c
                             };
                             // The triangle is the side of the diagonal (0, 3)
                             // the point lies on.
@@ -1908,7 +1916,15 @@ impl<'a> BucketState<'a> {
                             } else {
                                 (flat_c, flat_o)
                             };
-                            self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
+                            if inside {
+                                // The one point of the pixel (or one of two,
+                                // when its centre is on the edge two
+                                // micropolygons share: compositing counts
+                                // such a pair once), stored at once.
+                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte);
+                            } else {
+                                self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
+                            }
                         }
                     }
                     continue;
