@@ -2146,6 +2146,18 @@ struct Quad {
     /// the value at the square's corner (x0, y0).
     lo: [f32; 4],
     hi: [f32; 4],
+    /// Per edge: 1 / a (for [`Quad::centre_span`]; 0 where |a| is tiny).
+    inv_a: [f32; 4],
+}
+
+/// 1 / a, or 0 where |a| is too small for [`Quad::centre_span`] to use.
+#[inline(always)]
+fn inv_slope(a: f32) -> f32 {
+    if a.abs() > 1e-6 {
+        1.0 / a
+    } else {
+        0.0
+    }
 }
 
 impl Quad {
@@ -2172,7 +2184,7 @@ impl Quad {
             lo[e] = pa.min(0.0) + pb.min(0.0);
             hi[e] = pa.max(0.0) + pb.max(0.0);
         }
-        Quad { origin: o, planes, lo, hi }
+        Quad { origin: o, planes, lo, hi, inv_a: planes.map(|p| inv_slope(p[0])) }
     }
 
     /// The same for a (non-degenerate) triangle: its three edges, and a
@@ -2194,7 +2206,7 @@ impl Quad {
             lo[e] = pa.min(0.0) + pb.min(0.0);
             hi[e] = pa.max(0.0) + pb.max(0.0);
         }
-        Quad { origin: o, planes, lo, hi }
+        Quad { origin: o, planes, lo, hi, inv_a: planes.map(|p| inv_slope(p[0])) }
     }
 
     /// Whether the centre of pixel (px, py) is inside (within the edge
@@ -2207,18 +2219,18 @@ impl Quad {
 
     /// Pixels of row `py` within `px0..px1` whose centres may be inside:
     /// a range holding every `px` for which [`Quad::holds_centre`] is true
-    /// (widened by one pixel each side for the rounding of the division).
+    /// (widened by one pixel each side for rounding).
     #[inline(always)]
     fn centre_span(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
         let ry = py as f32 + 0.5 - self.origin.1;
         let (mut lo, mut hi) = (px0 as f32 + 0.5 - self.origin.0, px1 as f32 - 0.5 - self.origin.0);
-        for p in &self.planes {
+        for (p, &inv) in self.planes.iter().zip(&self.inv_a) {
             // p[0] x + p[1] ry + p[2] >= 0.
             let r = p[1] * ry + p[2];
             if p[0] > 1e-6 {
-                lo = lo.max(-r / p[0]);
+                lo = lo.max(-r * inv);
             } else if p[0] < -1e-6 {
-                hi = hi.min(-r / p[0]);
+                hi = hi.min(-r * inv);
             }
         }
         // A NaN bound (a degenerate plane) gives the empty span too.
@@ -2314,8 +2326,10 @@ fn cover_lanes<const P: usize>(samples: &Samples, px: i64, py: i64, planes: &[[f
         return None;
     };
     // Four samples at a time (one vector), four partial sums per quantity.
+    // The slots past the pixel's samples hold zero offsets: they add
+    // nothing to the sums, and the mask drops them.
     let ns = samples.ns;
-    let (mut mask, mut sx, mut sy, mut sn) = (0u64, [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+    let (mut mask, mut sx, mut sy) = (0u64, [0.0f32; 4], [0.0f32; 4]);
     for c in 0..ns.div_ceil(4) {
         let x: [f32; 4] = std::array::from_fn(|l| xs[4 * c + l]);
         let y: [f32; 4] = std::array::from_fn(|l| ys[4 * c + l]);
@@ -2327,19 +2341,18 @@ fn cover_lanes<const P: usize>(samples: &Samples, px: i64, py: i64, planes: &[[f
         }
         let mut bits = 0u64;
         for l in 0..4 {
-            ok[l] &= 4 * c + l < ns;
             let f = f32::from(u8::from(ok[l]));
             sx[l] += f * x[l];
             sy[l] += f * y[l];
-            sn[l] += f;
             bits |= u64::from(ok[l]) << l;
         }
         mask |= bits << (4 * c);
     }
-    let (sx, sy, n) = (sx.iter().sum::<f32>(), sy.iter().sum::<f32>(), sn.iter().sum::<f32>());
+    mask &= u64::MAX >> (64 - ns);
     if mask == 0 {
         return None;
     }
+    let (sx, sy, n) = (sx.iter().sum::<f32>(), sy.iter().sum::<f32>(), mask.count_ones() as f32);
     Some((mask, sx / n + px as f32, sy / n + py as f32))
 }
 
