@@ -38,12 +38,11 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from lichtspiel.errors import LichtspielError
-from lichtspiel.movie import FrameReport, Movie, assemble_video, motion_from_snapshots
 from lichtspiel.scene import (
     Camera,
     CameraPath,
@@ -55,6 +54,13 @@ from lichtspiel.scene import (
     SceneError,
     StarLook,
 )
+
+if TYPE_CHECKING:
+    from lichtspiel.movie import FrameReport, Movie
+
+# lichtspiel.movie (and through it the snapshot readers, astropy and h5py)
+# is imported where a movie is made, so that the CLI starts quickly for the
+# commands that make none.
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -399,6 +405,8 @@ def load_snapshots(cfg: MovieConfig, echo: Callable[[str], None]) -> list[Any]:
 
 def build_movie(cfg: MovieConfig, echo: Callable[[str], None]) -> Movie:
     """The `Movie` a configuration describes."""
+    from lichtspiel.movie import Movie, motion_from_snapshots
+
     look = make_look(cfg)
     camera = make_camera(cfg)
     settings = make_settings(cfg)
@@ -510,6 +518,8 @@ def _run(
     else:
         echo(f"all {bar.skipped} frames were already done")
     if cfg.output["video"]:
+        from lichtspiel.movie import assemble_video
+
         video = out / cfg.output["video"]
         frames = [movie.frame_path(i) for i in range(movie.n_frames)]
         vbar = _FrameBar(len(frames), "encoding", not quiet)

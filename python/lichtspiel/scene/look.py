@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lichtspiel.family import Family
 from lichtspiel.scene.errors import SceneError
-from lichtspiel.snapshots.model import Family
 
 __all__ = ["PALETTES", "Palette", "StarLook", "Stars"]
 
