@@ -576,8 +576,10 @@ struct Scratch {
     /// arrival), per pixel the last of its points (`u32::MAX` when none)
     /// with `next` chaining them, and the pixels they reach.
     keys: Vec<u128>,
-    /// The bin's points' depth keys, read with their pixels in one pass.
+    /// The bin's points' depth keys, read with their pixels in one pass,
+    /// and their places in `store`.
     zkeys: Vec<u32>,
+    gids: Vec<u32>,
     pix_head: Vec<u32>,
     next: Vec<u32>,
     touched: Vec<u32>,
@@ -1055,26 +1057,34 @@ impl<'a> BucketState<'a> {
                 continue;
             }
             let buf = &mut self.buf;
-            let at = |i: usize| bin.chunks[i / CHUNK] as usize * CHUNK + i % CHUNK;
             // The bin's points by pixel (a list per pixel, through `next`),
             // then each pixel's by depth and arrival: only the order within
             // a pixel matters, and a pixel holds a few of a bin's points.
+            // (`gids`: each point's place in the store, by arrival.)
             buf.keys.clear();
             buf.next.clear();
             let mut touched = std::mem::take(&mut buf.touched);
             touched.clear();
             buf.zkeys.clear();
-            for i in 0..bin.len {
-                let h = &buf.store[at(i)];
-                let p = h.pixel as usize;
-                buf.zkeys.push(depth_key(h.z));
-                let head = buf.pix_head[p];
-                if head == u32::MAX {
-                    touched.push(p as u32);
+            buf.gids.clear();
+            for (c, &chunk) in bin.chunks.iter().enumerate() {
+                let first = chunk as usize * CHUNK;
+                for gi in first..first + CHUNK.min(bin.len - c * CHUNK) {
+                    let i = buf.gids.len();
+                    let h = &buf.store[gi];
+                    let p = h.pixel as usize;
+                    buf.zkeys.push(depth_key(h.z));
+                    buf.gids.push(gi as u32);
+                    let head = buf.pix_head[p];
+                    if head == u32::MAX {
+                        touched.push(p as u32);
+                    }
+                    buf.next.push(head);
+                    buf.pix_head[p] = i as u32;
                 }
-                buf.next.push(head);
-                buf.pix_head[p] = i as u32;
             }
+            let gids = std::mem::take(&mut buf.gids);
+            let at = |i: usize| gids[i] as usize;
             for &p in &touched {
                 let start = buf.keys.len();
                 let mut i = std::mem::replace(&mut buf.pix_head[p as usize], u32::MAX);
@@ -1202,6 +1212,7 @@ impl<'a> BucketState<'a> {
                 }
             }
             buf.keys = keys;
+            buf.gids = gids;
             if opaque_pixel != u32::MAX {
                 update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
             }
