@@ -572,10 +572,10 @@ struct Scratch {
     store: Vec<Hit>,
     /// Chunks of `store` free for reuse.
     free: Vec<u32>,
-    /// Scratch for sorting a bin's points: their keys (pixel, depth,
-    /// arrival), per pixel the last of its points (`u32::MAX` when none)
-    /// with `next` chaining them, and the pixels they reach.
-    keys: Vec<u128>,
+    /// Scratch for sorting a bin's points: their keys (depth, arrival),
+    /// pixel by pixel; per pixel the last of its points (`u32::MAX` when
+    /// none) with `next` chaining them, and the pixels they reach.
+    keys: Vec<u64>,
     /// The bin's points' depth keys, read with their pixels in one pass,
     /// and their places in `store`.
     zkeys: Vec<u32>,
@@ -1090,27 +1090,30 @@ impl<'a> BucketState<'a> {
                 let mut i = std::mem::replace(&mut buf.pix_head[p as usize], u32::MAX);
                 while i != u32::MAX {
                     let z = buf.zkeys[i as usize];
-                    buf.keys.push((u128::from(p) << 64) | (u128::from(z) << 32) | u128::from(i));
+                    buf.keys.push((u64::from(z) << 32) | u64::from(i));
                     i = buf.next[i as usize];
                 }
-                buf.keys[start..].sort_unstable();
+                if buf.keys.len() - start > 1 {
+                    buf.keys[start..].sort_unstable();
+                }
             }
             buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
             let keys = std::mem::take(&mut buf.keys);
             for (j, &k) in keys.iter().enumerate() {
-                // The point eight ahead and its pixel's run, fetched early,
-                // and the samples of the point four ahead when it covers
-                // only some (its point has arrived by now): the bin's
+                // The point eight ahead fetched early, and for the point
+                // four ahead (which has arrived by now) its pixel's run,
+                // and its samples when it covers only some: the bin's
                 // points are read in sort order (scattered over its
                 // chunks) and their pixels are spread over the bucket.
                 if let Some(&ahead) = keys.get(j + 8) {
                     prefetch(&buf.store[at(ahead as u32 as usize)]);
-                    prefetch(&buf.segs[(ahead >> 64) as usize]);
                 }
                 if let Some(&ahead) = keys.get(j + 4) {
-                    if !runs || buf.store[at(ahead as u32 as usize)].mask != full {
-                        prefetch(&buf.acc[((ahead >> 64) as usize) * ns]);
+                    let a = &buf.store[at(ahead as u32 as usize)];
+                    prefetch(&buf.segs[a.pixel as usize]);
+                    if !runs || a.mask != full {
+                        prefetch(&buf.acc[a.pixel as usize * ns]);
                     }
                 }
                 let h = buf.store[at(k as u32 as usize)];
