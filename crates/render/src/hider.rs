@@ -513,13 +513,13 @@ fn shade_and_sample_mv<'a>(st: &mut BucketState<'a>, prim: &PrimInstance, grid: 
 }
 
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn sample_grid_mv<'a>(st: &mut BucketState<'a>, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
-    st.sample_grid_body(prim, grid, sh, raster, visible)
+fn sample_grid_mv<'a>(st: &mut BucketState<'a>, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], cull: bool) {
+    st.sample_grid_body(prim, grid, sh, raster, cull)
 }
 
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn visible_micropolygons_mv<'a>(st: &BucketState<'a>, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
-    st.visible_micropolygons_body(grid, raster)
+fn any_visible_micropolygon_mv<'a>(st: &BucketState<'a>, grid: &Grid, raster: &[Vec3]) -> bool {
+    st.any_visible_micropolygon_body(grid, raster)
 }
 
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
@@ -1496,12 +1496,11 @@ impl<'a> BucketState<'a> {
             None
         } else {
             let raster = self.raster(&grid);
-            let v = self.visible_micropolygons(&grid, &raster);
-            if !v.iter().any(|&x| x) {
+            if !self.any_visible_micropolygon(&grid, &raster) {
                 self.stats.occlusion_culled.fetch_add(1, Ordering::Relaxed);
                 return;
             }
-            Some((raster, v))
+            Some(raster)
         };
         self.stats.grids.fetch_add(1, Ordering::Relaxed);
         let job = ShadeJob {
@@ -1519,11 +1518,11 @@ impl<'a> BucketState<'a> {
         } else {
             // Only displacement moves P: without it the raster positions
             // found before shading still hold.
-            let (raster, visible) = match before {
-                Some((r, v)) => (r, Some(v)),
-                None => (self.raster(&grid), None),
+            let (raster, cull) = match before {
+                Some(r) => (r, true),
+                None => (self.raster(&grid), false),
             };
-            self.sample_grid(prim, &grid, &shaded, &raster, visible.as_deref());
+            self.sample_grid(prim, &grid, &shaded, &raster, cull);
         }
     }
 
@@ -1532,37 +1531,45 @@ impl<'a> BucketState<'a> {
         (0..grid.len()).map(|k| self.camera.raster(grid.p.get(k))).collect()
     }
 
-    /// Per micropolygon of a (camera-space) grid: whether some pixel it
-    /// reaches is not opaque in front of its nearest corner.
-    fn visible_micropolygons(&self, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
-        visible_micropolygons_mv(self, grid, raster)
+    /// Whether some micropolygon of a (camera-space) grid reaches a pixel
+    /// that is not opaque in front of its nearest corner (see
+    /// [`BucketState::mp_hidden`]), or crosses the eye plane.
+    fn any_visible_micropolygon(&self, grid: &Grid, raster: &[Vec3]) -> bool {
+        any_visible_micropolygon_mv(self, grid, raster)
     }
 
     #[inline(always)]
-    fn visible_micropolygons_body(&self, grid: &Grid, raster: &[Vec3]) -> Vec<bool> {
+    fn any_visible_micropolygon_body(&self, grid: &Grid, raster: &[Vec3]) -> bool {
         let (nu, nv) = (grid.nu, grid.nv);
         let near = self.camera.near.max(1e-6);
-        let mut out = Vec::with_capacity((nu - 1) * (nv - 1));
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
                 let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
                 if ids.iter().any(|&k| grid.p.z[k] < near) {
                     // Crosses the eye plane: sample_grid decides.
-                    out.push(true);
-                    continue;
+                    return true;
                 }
                 let q = ids.map(|k| raster[k]);
-                let zmin = q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
-                let r = Rect {
-                    x0: q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min) - 0.01,
-                    x1: q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max) + 0.01,
-                    y0: q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min) - 0.01,
-                    y1: q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max) + 0.01,
-                };
-                out.push(zmin <= self.max_opaque_z(&r));
+                if !self.mp_hidden(&q) {
+                    return true;
+                }
             }
         }
-        out
+        false
+    }
+
+    /// Whether a micropolygon (its raster corners) lies behind the opaque
+    /// depth of every pixel its bound reaches.
+    #[inline(always)]
+    fn mp_hidden(&self, q: &[Vec3; 4]) -> bool {
+        let zmin = q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        let r = Rect {
+            x0: q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min) - 0.01,
+            x1: q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max) + 0.01,
+            y0: q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min) - 0.01,
+            y1: q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max) + 0.01,
+        };
+        !(zmin <= self.max_opaque_z(&r))
     }
 
     /// Stores what one micropolygon (or point) leaves in one pixel: the
@@ -1798,12 +1805,12 @@ impl<'a> BucketState<'a> {
         }
     }
 
-    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
-        sample_grid_mv(self, prim, grid, sh, raster, visible)
+    fn sample_grid(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], cull: bool) {
+        sample_grid_mv(self, prim, grid, sh, raster, cull)
     }
 
     #[inline(always)]
-    fn sample_grid_body(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], visible: Option<&[bool]>) {
+    fn sample_grid_body(&mut self, prim: &PrimInstance, grid: &Grid, sh: &Shaded, raster: &[Vec3], cull: bool) {
         let (nu, nv) = (grid.nu, grid.nv);
         let mut behind = std::mem::take(&mut self.buf.behind);
         behind.clear();
@@ -1852,11 +1859,14 @@ impl<'a> BucketState<'a> {
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
                 let Some(shape) = &shapes[j * (nu - 1) + i] else { continue };
-                if visible.is_some_and(|v| !v[j * (nu - 1) + i]) {
-                    continue;
-                }
                 let ids = corners(i, j);
                 let q = ids.map(|k| raster[k]);
+                // Hidden behind opaque samples (`cull`: the grid was not
+                // displaced, so these are the positions the test before
+                // shading saw).
+                if cull && self.mp_hidden(&q) {
+                    continue;
+                }
                 let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
                 let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
                 let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
