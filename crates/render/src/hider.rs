@@ -1569,7 +1569,8 @@ impl<'a> BucketState<'a> {
             y0: q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min) - 0.01,
             y1: q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max) + 0.01,
         };
-        !(zmin <= self.max_opaque_z(&r))
+        // (A NaN depth counts as hidden.)
+        zmin.partial_cmp(&self.max_opaque_z(&r)).is_none_or(|o| o == std::cmp::Ordering::Greater)
     }
 
     /// Stores what one micropolygon (or point) leaves in one pixel: the
