@@ -528,7 +528,7 @@ fn mark_outline_mv<'a>(st: &mut BucketState<'a>, grid: &Grid, raster: &[Vec3], w
 }
 
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn bucket_window_mv<'a>(st: &BucketState<'a>, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
+fn bucket_window_mv<'a>(st: &mut BucketState<'a>, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
     st.bucket_window_body(surf, piece, prim, n, rect)
 }
 
@@ -606,6 +606,11 @@ struct Scratch {
     /// Per pixel of the region: the serial of the last grid whose outline
     /// reaches it (see [`BucketState::mark_outline`]).
     outline: Vec<u32>,
+    /// Buffers of [`BucketState::bucket_window`]: a grid's lattice.
+    lattice_u: Vec<f32>,
+    lattice_v: Vec<f32>,
+    lattice: Vec<crate::prim::SurfacePoint>,
+    lattice_raster: Vec<Vec3>,
     /// Per-grid buffers of [`BucketState::sample_grid`].
     behind: Vec<bool>,
     shapes: Vec<Option<MpShape>>,
@@ -1341,12 +1346,12 @@ impl<'a> BucketState<'a> {
     /// The whole grid when the piece lies inside the region, crosses the
     /// eye plane, or is displaced (displacement moves its micropolygons
     /// after this test).
-    fn bucket_window(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
+    fn bucket_window(&mut self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, n: (usize, usize), rect: &Rect) -> [usize; 4] {
         bucket_window_mv(self, surf, piece, prim, n, rect)
     }
 
     #[inline(always)]
-    fn bucket_window_body(&self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, (nu, nv): (usize, usize), rect: &Rect) -> [usize; 4] {
+    fn bucket_window_body(&mut self, surf: &dyn crate::prim::Surface, piece: &Piece, prim: &PrimInstance, (nu, nv): (usize, usize), rect: &Rect) -> [usize; 4] {
         let whole = [0, nu, 0, nv];
         let g = &self.region;
         let inside = rect.x0 - 0.01 >= g.x0 && rect.x1 + 0.01 < g.x1 && rect.y0 - 0.01 >= g.y0 && rect.y1 + 0.01 < g.y1;
@@ -1354,18 +1359,35 @@ impl<'a> BucketState<'a> {
             return whole;
         }
         let near = self.camera.near.max(1e-6);
-        let us: Vec<f32> = (0..nu).map(|i| lattice_uv(piece, nu, nv, i, 0).0).collect();
-        let vs: Vec<f32> = (0..nv).map(|j| lattice_uv(piece, nu, nv, 0, j).1).collect();
-        let mut points = Vec::with_capacity(nu * nv);
+        // (The lattice's buffers are the worker's, reused grid to grid.)
+        let (mut us, mut vs) = (std::mem::take(&mut self.buf.lattice_u), std::mem::take(&mut self.buf.lattice_v));
+        let (mut points, mut raster) = (std::mem::take(&mut self.buf.lattice), std::mem::take(&mut self.buf.lattice_raster));
+        us.clear();
+        us.extend((0..nu).map(|i| lattice_uv(piece, nu, nv, i, 0).0));
+        vs.clear();
+        vs.extend((0..nv).map(|j| lattice_uv(piece, nu, nv, 0, j).1));
+        points.clear();
         surf.eval_lattice(&us, &vs, &mut points);
-        let mut raster = Vec::with_capacity(nu * nv);
+        raster.clear();
+        let mut crosses = false;
         for sp in &points {
             let pc = prim.camera_from_object.transform_point3(sp.p);
             if pc.z < near {
-                return whole;
+                crosses = true;
+                break;
             }
             raster.push(self.camera.raster(pc));
         }
+        let window = if crosses { whole } else { self.window_of(&raster, nu, nv) };
+        (self.buf.lattice_u, self.buf.lattice_v, self.buf.lattice, self.buf.lattice_raster) = (us, vs, points, raster);
+        window
+    }
+
+    /// The part of a grid of `nu` x `nv` vertices at `raster` that sample_grid
+    /// would sample in this bucket (see [`BucketState::bucket_window`]).
+    #[inline(always)]
+    fn window_of(&self, raster: &[Vec3], nu: usize, nv: usize) -> [usize; 4] {
+        let g = &self.region;
         let (mut i0, mut i1, mut j0, mut j1) = (usize::MAX, 0, usize::MAX, 0);
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
