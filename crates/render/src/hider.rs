@@ -673,26 +673,54 @@ struct Acc {
     trans: [f32; 4],
     /// Depth of the first point composited.
     z: f32,
-    /// The last point composited (its primitive, depth range and winding),
-    /// to count the overlap of neighbouring micropolygons once.
-    last_prim: u32,
-    last_zlo: f32,
-    last_zhi: f32,
-    last_front: bool,
+    /// The last point composited.
+    last: Last,
 }
 
 impl Default for Acc {
     fn default() -> Self {
-        Acc {
-            c: [0.0; 4],
-            a: [0.0; 4],
-            trans: [1.0; 4],
-            z: f32::INFINITY,
-            last_prim: u32::MAX,
-            last_zlo: f32::INFINITY,
-            last_zhi: f32::NEG_INFINITY,
-            last_front: false,
-        }
+        Acc { c: [0.0; 4], a: [0.0; 4], trans: [1.0; 4], z: f32::INFINITY, last: Last::NONE }
+    }
+}
+
+/// The last point composited into a sample (or into all of a pixel's):
+/// its primitive, depth range and winding, to count the overlap of
+/// neighbouring micropolygons once.
+#[derive(Clone, Copy)]
+struct Last {
+    prim: u32,
+    zlo: f32,
+    zhi: f32,
+    front: bool,
+}
+
+impl Last {
+    const NONE: Last = Last { prim: u32::MAX, zlo: f32::INFINITY, zhi: f32::NEG_INFINITY, front: false };
+
+    #[inline(always)]
+    fn of(h: &Hit) -> Last {
+        Last { prim: h.prim, zlo: h.zlo, zhi: h.zhi, front: h.front }
+    }
+
+    /// Whether `h` repeats this point: of the same primitive, of the same
+    /// winding and a depth range that meets this one's (within `eps`), it
+    /// is the overlap of neighbouring micropolygons (two grids' along the
+    /// edge they share, or two that both hold a pixel's centre).
+    #[inline(always)]
+    fn repeated_by(&self, h: &Hit, eps: f32) -> bool {
+        h.prim == self.prim && h.front == self.front && h.zlo <= self.zhi + eps && h.zhi >= self.zlo - eps
+    }
+}
+
+/// Composites a layer of colour `colour`, alpha `alpha` and transmittance
+/// `clear` behind the colour `c`, alpha `a` and transmittance `t` composited
+/// so far (front to back; per channel, the fourth lane unused).
+#[inline(always)]
+fn composite_behind(c: &mut [f32; 4], a: &mut [f32; 4], t: &mut [f32; 4], (colour, alpha, clear): (&[f32; 4], &[f32; 4], &[f32; 4])) {
+    for k in 0..4 {
+        c[k] += t[k] * colour[k];
+        a[k] += t[k] * alpha[k];
+        t[k] *= clear[k];
     }
 }
 
@@ -720,14 +748,11 @@ struct Seg {
     zfirst: f32,
     zlast: f32,
     /// The last point composited into every sample not yet opaque enough
-    /// (valid while `uniform`), as [`Acc`]'s `last_*`.
-    last_prim: u32,
-    last_zlo: f32,
-    last_zhi: f32,
-    last_front: bool,
+    /// (valid while `uniform`).
+    last: Last,
     /// Whether a run is pending.
     active: bool,
-    /// Whether every sample not yet opaque enough had `last_*` as its last
+    /// Whether every sample not yet opaque enough had `last` as its last
     /// point before the run: then a point covering the pixel takes the
     /// duplicate test once, against these, and may join the run.
     uniform: bool,
@@ -742,10 +767,7 @@ impl Default for Seg {
             tmin: [1.0; 4],
             zfirst: f32::INFINITY,
             zlast: f32::INFINITY,
-            last_prim: u32::MAX,
-            last_zlo: f32::INFINITY,
-            last_zhi: f32::NEG_INFINITY,
-            last_front: false,
+            last: Last::NONE,
             active: false,
             uniform: true,
         }
@@ -774,12 +796,8 @@ fn flush_seg(buf: &mut Scratch, p: usize, ns: usize, limit: &[f32; 4]) -> bool {
         if acc.z == f32::INFINITY {
             acc.z = seg.zfirst;
         }
-        for k in 0..4 {
-            acc.c[k] += acc.trans[k] * seg.c[k];
-            acc.a[k] += acc.trans[k] * seg.a[k];
-            acc.trans[k] *= seg.t[k];
-        }
-        (acc.last_prim, acc.last_zlo, acc.last_zhi, acc.last_front) = (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front);
+        composite_behind(&mut acc.c, &mut acc.a, &mut acc.trans, (&seg.c, &seg.a, &seg.t));
+        acc.last = seg.last;
         if (0..4).all(|k| acc.trans[k] <= limit[k]) {
             buf.done[p] |= 1 << bit;
             if seg.zlast < buf.opaque_z[s] {
@@ -1144,18 +1162,14 @@ impl<'a> BucketState<'a> {
                         // The point covers the pixel, and every live sample
                         // last took the same point: the duplicate test is
                         // the pixel's, and the point joins the run.
-                        if h.prim == seg.last_prim && h.front == seg.last_front && h.zlo <= seg.last_zhi + eps && h.zhi >= seg.last_zlo - eps {
+                        if seg.last.repeated_by(&h, eps) {
                             continue;
                         }
                         if !seg.active {
                             (seg.active, seg.c, seg.a, seg.t, seg.zfirst) = (true, [0.0; 4], [0.0; 4], [1.0; 4], h.z);
                         }
-                        for k in 0..4 {
-                            seg.c[k] += seg.t[k] * colour[k];
-                            seg.a[k] += seg.t[k] * alpha[k];
-                            seg.t[k] *= clear[k];
-                        }
-                        (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front, seg.zlast) = (h.prim, h.zlo, h.zhi, h.front, h.z);
+                        composite_behind(&mut seg.c, &mut seg.a, &mut seg.t, (&colour, &alpha, &clear));
+                        (seg.last, seg.zlast) = (Last::of(&h), h.z);
                         // A sample may be opaque enough now: end the run
                         // here, so that it culls what lies behind at once.
                         if (0..4).all(|k| seg.tmin[k] * seg.t[k] <= limit[k]) && flush_seg(buf, p, ns, &limit) {
@@ -1179,23 +1193,16 @@ impl<'a> BucketState<'a> {
                     m &= m - 1;
                     let s = base + bit;
                     let acc = &mut buf.acc[s];
-                    // A point of the same primitive, of the same winding and
-                    // a depth range that meets the last one's, is the
-                    // overlap of neighbouring micropolygons (two grids'
-                    // along the edge they share): count it once.
-                    if h.prim == acc.last_prim && h.front == acc.last_front && h.zlo <= acc.last_zhi + eps && h.zhi >= acc.last_zlo - eps {
+                    // The overlap of neighbouring micropolygons counts once.
+                    if acc.last.repeated_by(&h, eps) {
                         all_took = false;
                         continue;
                     }
                     if acc.z == f32::INFINITY {
                         acc.z = h.z;
                     }
-                    for k in 0..4 {
-                        acc.c[k] += acc.trans[k] * colour[k];
-                        acc.a[k] += acc.trans[k] * alpha[k];
-                        acc.trans[k] *= clear[k];
-                    }
-                    (acc.last_prim, acc.last_zlo, acc.last_zhi, acc.last_front) = (h.prim, h.zlo, h.zhi, h.front);
+                    composite_behind(&mut acc.c, &mut acc.a, &mut acc.trans, (&colour, &alpha, &clear));
+                    acc.last = Last::of(&h);
                     if (0..4).all(|k| acc.trans[k] <= limit[k]) {
                         buf.done[g] |= 1 << bit;
                         newly_done = true;
@@ -1215,7 +1222,7 @@ impl<'a> BucketState<'a> {
                     seg.tmin = tmin;
                     seg.uniform = all_took;
                     if all_took {
-                        (seg.last_prim, seg.last_zlo, seg.last_zhi, seg.last_front) = (h.prim, h.zlo, h.zhi, h.front);
+                        seg.last = Last::of(&h);
                     }
                 }
             }
