@@ -1063,10 +1063,7 @@ impl<'a> BucketState<'a> {
     fn composite_upto_body(&mut self, end: usize) {
         let ns = self.samples.ns;
         let groups = ns.div_ceil(64);
-        // Opaque enough in every channel: 1 - trans >= othreshold, that is
-        // trans <= 1 - othreshold (the unused lane always passes).
-        let t = self.settings.othreshold.to_array();
-        let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
+        let limit = self.trans_limit();
         // Runs of points covering a whole pixel ([`Seg`]) when a pixel's
         // samples are one group.
         let runs = groups == 1;
@@ -1237,6 +1234,14 @@ impl<'a> BucketState<'a> {
         }
     }
 
+    /// The transmittance at or below which a sample is opaque enough in
+    /// every channel: 1 - trans >= othreshold, that is trans <= 1 -
+    /// othreshold (the unused fourth lane always passes).
+    fn trans_limit(&self) -> [f32; 4] {
+        let t = self.settings.othreshold.to_array();
+        [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY]
+    }
+
     /// Ends every pixel's pending run of points ([`Seg`]) once the last bin
     /// is composited.
     fn end_runs(&mut self) {
@@ -1244,8 +1249,7 @@ impl<'a> BucketState<'a> {
         if ns > 64 {
             return;
         }
-        let t = self.settings.othreshold.to_array();
-        let limit = [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY];
+        let limit = self.trans_limit();
         for p in 0..self.samples.w * self.samples.h {
             flush_seg(&mut self.buf, p, ns, &limit);
         }
@@ -1592,12 +1596,18 @@ impl<'a> BucketState<'a> {
     #[inline(always)]
     fn mp_hidden(&self, q: &[Vec3; 4]) -> bool {
         let zmin = q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
-        let r = Rect {
-            x0: q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min) - 0.01,
-            x1: q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max) + 0.01,
-            y0: q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min) - 0.01,
-            y1: q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max) + 0.01,
-        };
+        let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
+        let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
+        let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+        let y1 = q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
+        self.hidden_behind(zmin, [x0, x1, y0, y1])
+    }
+
+    /// [`BucketState::mp_hidden`] of a micropolygon of nearest depth `zmin`
+    /// and raster bound `[x0, x1, y0, y1]`.
+    #[inline(always)]
+    fn hidden_behind(&self, zmin: f32, [x0, x1, y0, y1]: [f32; 4]) -> bool {
+        let r = Rect { x0: x0 - 0.01, x1: x1 + 0.01, y0: y0 - 0.01, y1: y1 + 0.01 };
         // (A NaN depth counts as hidden.)
         zmin.partial_cmp(&self.max_opaque_z(&r)).is_none_or(|o| o == std::cmp::Ordering::Greater)
     }
@@ -1891,16 +1901,17 @@ impl<'a> BucketState<'a> {
                 let Some(shape) = &shapes[j * (nu - 1) + i] else { continue };
                 let ids = corners(i, j);
                 let q = ids.map(|k| raster[k]);
-                // Hidden behind opaque samples (`cull`: the grid was not
-                // displaced, so these are the positions the test before
-                // shading saw).
-                if cull && self.mp_hidden(&q) {
-                    continue;
-                }
                 let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
                 let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
                 let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
                 let y1 = q.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
+                let zr = (q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min), q.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max));
+                // Hidden behind opaque samples (`cull`: the grid was not
+                // displaced, so these are the positions the test before
+                // shading saw).
+                if cull && self.hidden_behind(zr.0, [x0, x1, y0, y1]) {
+                    continue;
+                }
                 let px0 = ifloor(x0 - 0.01).max(sx0);
                 let px1 = (ifloor(x1 + 0.01) + 1).min(sx1);
                 let py0 = ifloor(y0 - 0.01).max(sy0);
@@ -1914,7 +1925,6 @@ impl<'a> BucketState<'a> {
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
-                let zr = (q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min), q.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max));
                 let front = shape.front;
                 // Convex quads, and quads with two corners in one (at a
                 // sphere's poles: a triangle), take the edge-plane path.
