@@ -708,8 +708,22 @@ impl Last {
     /// edge they share, or two that both hold a pixel's centre).
     #[inline(always)]
     fn repeated_by(&self, h: &Hit, eps: f32) -> bool {
-        h.prim == self.prim && h.front == self.front && h.zlo <= self.zhi + eps && h.zhi >= self.zlo - eps
+        h.prim == self.prim && h.front == self.front && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), eps)
     }
+}
+
+/// The tolerance within which two micropolygons' depth ranges, the farther
+/// end at `zhi`, meet (for merging a grid's points and for the duplicate
+/// test, which must agree).
+#[inline(always)]
+fn meet_eps(zhi: f32) -> f32 {
+    1e-5 * zhi.abs().max(1.0)
+}
+
+/// Whether depth ranges `a` and `b` meet within `eps`.
+#[inline(always)]
+fn ranges_meet(a: (f32, f32), b: (f32, f32), eps: f32) -> bool {
+    a.0 <= b.1 + eps && a.1 >= b.0 - eps
 }
 
 /// Composites a layer of colour `colour`, alpha `alpha` and transmittance
@@ -1152,7 +1166,7 @@ impl<'a> BucketState<'a> {
                 let colour = [h.c[0], h.c[1], h.c[2], 0.0];
                 let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
                 let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
-                let eps = 1e-5 * h.zhi.abs().max(1.0);
+                let eps = meet_eps(h.zhi);
                 if runs {
                     let seg = &mut buf.segs[p];
                     if h.mask == full && (seg.active || seg.uniform) {
@@ -1683,11 +1697,11 @@ impl<'a> BucketState<'a> {
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn merge_frag(&mut self, pixel: usize, mask: u64, n: f32, z: f32, c: Vec3, o: Vec3, (zlo, zhi): (f32, f32), front: bool) {
-        let eps = 1e-5 * zhi.abs().max(1.0);
+        let eps = meet_eps(zhi);
         let mut at = self.buf.merged_head[pixel];
         while at != u32::MAX {
             let m = &mut self.buf.merged[at as usize];
-            if m.front == front && zlo <= m.zhi + eps && zhi >= m.zlo - eps {
+            if m.front == front && ranges_meet((zlo, zhi), (m.zlo, m.zhi), eps) {
                 m.mask |= mask;
                 m.n += n;
                 m.z += z * n;
