@@ -1451,12 +1451,22 @@ impl<'a> BucketState<'a> {
         let mut nrm = [Vec3::ZERO; K * K];
         let us: [f32; K] = std::array::from_fn(|i| piece.u0 + (piece.u1 - piece.u0) * i as f32 / (K - 1) as f32);
         let vs: [f32; K] = std::array::from_fn(|j| piece.v0 + (piece.v1 - piece.v0) * j as f32 / (K - 1) as f32);
+        // The turn of the normal is needed only on small primitives: on a
+        // large one the facets that size gives are flat to a small fraction
+        // of the whole (a sphere of ten pixels' radius keeps 99.9% of its
+        // disk).
+        let small = match raster_bound(self.camera, &prim.camera_bound()) {
+            Some(Some((r, _, _))) => (r.x1 - r.x0).max(r.y1 - r.y0) <= SMALL_PRIMITIVE,
+            _ => false,
+        };
         let mut lattice = Vec::with_capacity(K * K);
         surf.eval_lattice(&us, &vs, &mut lattice);
         for (k, sp) in lattice.iter().enumerate() {
             let pc = prim.camera_from_object.transform_point3(sp.p);
             pts[k] = self.camera.raster(pc.with_z(pc.z.max(self.camera.near.max(1e-6))));
-            nrm[k] = sp.dpdu.cross(sp.dpdv).normalize_or_zero();
+            if small {
+                nrm[k] = sp.dpdu.cross(sp.dpdv).normalize_or_zero();
+            }
         }
         let turn = |a: Vec3, b: Vec3| if a == Vec3::ZERO || b == Vec3::ZERO { 0.0 } else { a.dot(b).clamp(-1.0, 1.0).acos() };
         let (mut lu, mut lv, mut tu, mut tv) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
@@ -1465,8 +1475,10 @@ impl<'a> BucketState<'a> {
             for i in 0..K - 1 {
                 a += (pts[j * K + i + 1] - pts[j * K + i]).truncate().length();
                 b += (pts[(i + 1) * K + j] - pts[i * K + j]).truncate().length();
-                ta += turn(nrm[j * K + i + 1], nrm[j * K + i]);
-                tb += turn(nrm[(i + 1) * K + j], nrm[i * K + j]);
+                if small {
+                    ta += turn(nrm[j * K + i + 1], nrm[j * K + i]);
+                    tb += turn(nrm[(i + 1) * K + j], nrm[i * K + j]);
+                }
             }
             lu = lu.max(a);
             lv = lv.max(b);
@@ -1474,14 +1486,7 @@ impl<'a> BucketState<'a> {
             tv = tv.max(tb);
         }
         let step = prim.attrs.shading_rate.max(1e-4).sqrt();
-        // Only small primitives need it: on a large one the facets that size
-        // gives are flat to a small fraction of the whole (a sphere of ten
-        // pixels' radius keeps 99.9% of its disk).
-        let small = match raster_bound(self.camera, &prim.camera_bound()) {
-            Some(Some((r, _, _))) => (r.x1 - r.x0).max(r.y1 - r.y0) <= SMALL_PRIMITIVE,
-            _ => false,
-        };
-        let (tu, tv) = if small { (tu / MAX_TURN, tv / MAX_TURN) } else { (0.0, 0.0) };
+        let (tu, tv) = (tu / MAX_TURN, tv / MAX_TURN);
         let nu = ((lu / step).max(tu).ceil() as usize).clamp(1, 1 << 20) + 1;
         let nv = ((lv / step).max(tv).ceil() as usize).clamp(1, 1 << 20) + 1;
         (nu, nv, lu >= lv)
