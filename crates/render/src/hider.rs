@@ -609,7 +609,7 @@ struct Scratch {
     /// Buffers of [`BucketState::bucket_window`]: a grid's lattice.
     lattice_u: Vec<f32>,
     lattice_v: Vec<f32>,
-    lattice: Vec<crate::prim::SurfacePoint>,
+    lattice: Vec<Vec3>,
     lattice_raster: Vec<Vec3>,
     /// Per-grid buffers of [`BucketState::sample_grid`].
     behind: Vec<bool>,
@@ -1391,12 +1391,11 @@ impl<'a> BucketState<'a> {
         us.extend((0..nu).map(|i| lattice_uv(piece, nu, nv, i, 0).0));
         vs.clear();
         vs.extend((0..nv).map(|j| lattice_uv(piece, nu, nv, 0, j).1));
-        points.clear();
-        surf.eval_lattice(&us, &vs, &mut points);
+        surf.eval_positions(&us, &vs, &mut points);
         raster.clear();
         let mut crosses = false;
-        for sp in &points {
-            let pc = prim.camera_from_object.transform_point3(sp.p);
+        for &p in &points {
+            let pc = prim.camera_from_object.transform_point3(p);
             if pc.z < near {
                 crosses = true;
                 break;
@@ -1890,10 +1889,12 @@ impl<'a> BucketState<'a> {
         };
         let mut shapes = std::mem::take(&mut self.buf.shapes);
         shapes.clear();
-        shapes.extend((0..nv - 1)
-            .flat_map(|j| (0..nu - 1).map(move |i| (i, j)))
-            .map(|(i, j)| sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))))
-            );
+        shapes.reserve((nu - 1) * (nv - 1));
+        for j in 0..nv - 1 {
+            for i in 0..nu - 1 {
+                shapes.push(sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))));
+            }
+        }
         let mut winding = std::mem::take(&mut self.buf.winding);
         winding.clear();
         winding.extend(shapes

@@ -154,6 +154,13 @@ pub trait Surface {
         out.extend(vs.iter().flat_map(|&v| us.iter().map(move |&u| (u, v))).map(|(u, v)| self.eval(u, v)));
     }
 
+    /// The positions of [`Surface::eval_lattice`]'s points (the same
+    /// values), for callers that need no derivatives.
+    fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
+        out.clear();
+        out.extend(vs.iter().flat_map(|&v| us.iter().map(move |&u| (u, v))).map(|(u, v)| self.eval(u, v).p));
+    }
+
     /// The primitive variables (other than P) of this surface.
     fn vars(&self) -> &[SurfaceVar];
 

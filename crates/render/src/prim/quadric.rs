@@ -123,6 +123,18 @@ impl Surface for Sphere {
         }
     }
 
+    fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
+        out.clear();
+        out.reserve(us.len() * vs.len());
+        let r = self.radius;
+        let thetas: Vec<(f32, f32)> = us.iter().map(|&u| (u * self.thetamax).sin_cos()).collect();
+        for &v in vs {
+            let (sp, cp) = self.phi(v).sin_cos();
+            // As in `at`.
+            out.extend(thetas.iter().map(|&(st, ct)| Vec3::new(r * cp * ct, r * cp * st, r * sp)));
+        }
+    }
+
     fn vars(&self) -> &[SurfaceVar] {
         &self.vars
     }
