@@ -4,7 +4,7 @@
 use crate::grid::{Grid, GridVar, V3s};
 use crate::math::Vec3;
 use crate::prim::vars::bilinear;
-use crate::prim::{Piece, Surface, VarInterp};
+use crate::prim::{Piece, Surface, SurfacePoint, VarInterp};
 
 /// Values a grid takes where the primitive gives no variable: the
 /// attribute state's Color, Opacity and TextureCoordinates.
@@ -21,6 +21,16 @@ pub struct DiceDefaults {
 impl Default for DiceDefaults {
     fn default() -> Self {
         DiceDefaults { color: Vec3::ONE, opacity: Vec3::ONE, st: [0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0] }
+    }
+}
+
+/// `f` of every point, as three arrays.
+#[inline(always)]
+fn planes(points: &[SurfacePoint], f: impl Fn(&SurfacePoint) -> Vec3) -> V3s {
+    V3s {
+        x: points.iter().map(|sp| f(sp).x).collect(),
+        y: points.iter().map(|sp| f(sp).y).collect(),
+        z: points.iter().map(|sp| f(sp).z).collect(),
     }
 }
 
@@ -60,25 +70,28 @@ pub fn dice_window(
     assert!(full_nu >= 2 && full_nv >= 2, "a grid needs at least 2 x 2 vertices");
     assert!(i0 + 2 <= i1 && i1 <= full_nu && j0 + 2 <= j1 && j1 <= full_nv, "a window of at least 2 x 2 vertices");
     let (nu, nv) = (i1 - i0, j1 - j0);
-    let mut g = Grid::new(nu, nv);
     let n = nu * nv;
-    g.du = (piece.u1 - piece.u0) / (full_nu - 1) as f32;
-    g.dv = (piece.v1 - piece.v0) / (full_nv - 1) as f32;
     let us: Vec<f32> = (i0..i1).map(|i| lattice_uv(piece, full_nu, full_nv, i, 0).0).collect();
     let vs: Vec<f32> = (j0..j1).map(|j| lattice_uv(piece, full_nu, full_nv, 0, j).1).collect();
     let mut points = Vec::with_capacity(n);
     surface.eval_lattice(&us, &vs, &mut points);
-    for (j, &v) in vs.iter().enumerate() {
-        for (i, &u) in us.iter().enumerate() {
-            let k = j * nu + i;
-            let sp = points[k];
-            g.p.set(k, sp.p);
-            g.dpdu.set(k, sp.dpdu);
-            g.dpdv.set(k, sp.dpdv);
-            g.ng.set(k, sp.dpdu.cross(sp.dpdv));
-            g.u[k] = u;
-            g.v[k] = v;
-        }
+    let mut g = Grid {
+        nu,
+        nv,
+        // Each array is written once, at its size (no zeros first).
+        p: planes(&points, |sp| sp.p),
+        dpdu: planes(&points, |sp| sp.dpdu),
+        dpdv: planes(&points, |sp| sp.dpdv),
+        ng: planes(&points, |sp| sp.dpdu.cross(sp.dpdv)),
+        u: vec![0.0; n],
+        v: vec![0.0; n],
+        du: (piece.u1 - piece.u0) / (full_nu - 1) as f32,
+        dv: (piece.v1 - piece.v0) / (full_nv - 1) as f32,
+        ..Grid::default()
+    };
+    for (j, (ur, vr)) in g.u.chunks_exact_mut(nu).zip(g.v.chunks_exact_mut(nu)).enumerate() {
+        ur.copy_from_slice(&us);
+        vr.fill(vs[j]);
     }
     let mut have_s = false;
     let mut have_t = false;
@@ -148,14 +161,17 @@ pub fn dice_window(
     }
     if !have_s || !have_t {
         let mut st = [0.0f32; 2];
+        let (mut s, mut t) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for k in 0..n {
             bilinear(&defaults.st, 2, g.u[k], g.v[k], &mut st);
-            if !have_s {
-                g.s[k] = st[0];
-            }
-            if !have_t {
-                g.t[k] = st[1];
-            }
+            s.push(st[0]);
+            t.push(st[1]);
+        }
+        if !have_s {
+            g.s = s;
+        }
+        if !have_t {
+            g.t = t;
         }
     }
     if !have_cs {
