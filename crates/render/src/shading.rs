@@ -284,6 +284,34 @@ fn grid_seed(grid: &Grid) -> u64 {
 }
 
 fn globals(grid: &Grid, flip: bool) -> Globals {
+    globals_for(grid, flip, &|_| true)
+}
+
+/// Which of the grid's varying globals the shaders of `job` can read: those
+/// a shader names (a light's too, which reads the surface's), `Os` for `Oi`
+/// (its starting value), `P` when there are lights (the surface's points),
+/// and always `N`, `s` and `t`, which the VM reads for some calls whatever
+/// the shader names (`calculatenormal`, `texture` without coordinates).
+fn read_by(job: &ShadeJob<'_>) -> impl Fn(&str) -> bool {
+    let mut names: Vec<&'static str> = vec!["N", "s", "t"];
+    let shaders = [Some(&job.shaders.surface), job.shaders.displacement.as_ref(), job.shaders.atmosphere.as_ref()];
+    for inst in shaders.into_iter().flatten().chain(job.lights) {
+        names.extend(inst.shader.globals.iter().map(|g| g.0));
+    }
+    if !job.lights.is_empty() {
+        names.push("P");
+    }
+    if names.contains(&"Oi") {
+        names.push("Os");
+    }
+    if names.contains(&"Ps") {
+        names.push("P");
+    }
+    move |name| names.contains(&name)
+}
+
+/// The shading globals of a grid, of the varying ones only those `wanted`.
+fn globals_for(grid: &Grid, flip: bool, wanted: &dyn Fn(&str) -> bool) -> Globals {
     let n = grid.len();
     let mut g = Globals {
         nu: grid.nu,
@@ -292,19 +320,20 @@ fn globals(grid: &Grid, flip: bool) -> Globals {
         seed: grid_seed(grid),
         ..Default::default()
     };
-    let p = planes(&grid.p);
-    g.set_var("I", p.clone());
-    g.set_var("P", p);
-    g.set_var("N", planes(&grid.n));
-    g.set_var("Ng", planes(&grid.ng));
-    g.set_var("dPdu", planes(&grid.dpdu));
-    g.set_var("dPdv", planes(&grid.dpdv));
-    g.set_var("Cs", planes(&grid.cs));
-    g.set_var("Os", planes(&grid.os));
-    g.set_var("s", grid.s.clone());
-    g.set_var("t", grid.t.clone());
-    g.set_var("u", grid.u.clone());
-    g.set_var("v", grid.v.clone());
+    if wanted("I") {
+        g.set_var("I", planes(&grid.p));
+    }
+    let vectors = [("P", &grid.p), ("N", &grid.n), ("Ng", &grid.ng), ("dPdu", &grid.dpdu), ("dPdv", &grid.dpdv), ("Cs", &grid.cs), ("Os", &grid.os)];
+    for (name, v) in vectors {
+        if wanted(name) {
+            g.set_var(name, planes(v));
+        }
+    }
+    for (name, v) in [("s", &grid.s), ("t", &grid.t), ("u", &grid.u), ("v", &grid.v)] {
+        if wanted(name) {
+            g.set_var(name, v.clone());
+        }
+    }
     g.set_uniform("du", vec![grid.du]);
     g.set_uniform("dv", vec![grid.dv]);
     g.set_uniform("E", vec![0.0; 3]);
@@ -403,7 +432,7 @@ pub fn shade_grid(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
 fn shade_grid_inner(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
     let n = grid.len();
     let services = PrimServices { frame: job.frame, camera_from_object: job.camera_from_object, attrs: job.attrs };
-    let mut g = globals(grid, job.flip);
+    let mut g = globals_for(grid, job.flip, &read_by(job));
     let mut disp_run = None;
     if let Some(d) = &job.shaders.displacement {
         let inst = specialise(d, job.sources.displacement.as_deref(), &g);
