@@ -1950,7 +1950,7 @@ impl<'a> BucketState<'a> {
                 // sphere's poles: a triangle), take the edge-plane path.
                 let fast = match shape.kind {
                     _ if ns > 64 => None,
-                    MpKind::Quad => Some((Quad::new(&shape.ring, &shape.turn), None)),
+                    MpKind::Quad => Some((Quad::new(&MpShape::ring(&q), &shape.turn), None)),
                     MpKind::Triangle(0) => Some((Quad::triangle(&[q[0], q[1], q[3]]), Some(0))),
                     MpKind::Triangle(_) => Some((Quad::triangle(&[q[0], q[3], q[2]]), Some(1))),
                     MpKind::Irregular => None,
@@ -2111,10 +2111,10 @@ enum MpKind {
     Irregular,
 }
 
-/// A micropolygon's raster shape: its corners in order around it, the
-/// doubled signed area of each corner's triangle, its kind and winding.
+/// A micropolygon's raster shape: the doubled signed area of each corner's
+/// triangle (the corners in order around it: [`MpShape::ring`]), its kind
+/// and winding.
 struct MpShape {
-    ring: [Vec3; 4],
     turn: [f32; 4],
     kind: MpKind,
     front: bool,
@@ -2124,7 +2124,7 @@ impl MpShape {
     /// From the grid-order corners (i, j), (i+1, j), (i, j+1), (i+1, j+1).
     #[inline(always)]
     fn new(q: &[Vec3; 4]) -> Self {
-        let ring = [q[0], q[1], q[3], q[2]];
+        let ring = Self::ring(q);
         let edge = |a: Vec3, b: Vec3, c: Vec3| (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
         let turn: [f32; 4] = std::array::from_fn(|e| edge(ring[e], ring[(e + 1) % 4], ring[(e + 2) % 4]));
         // turn[0] and turn[2] are the doubled areas of the triangles
@@ -2138,7 +2138,13 @@ impl MpShape {
         } else {
             MpKind::Irregular
         };
-        MpShape { ring, turn, kind, front: turn[0] + turn[2] > 0.0 }
+        MpShape { turn, kind, front: turn[0] + turn[2] > 0.0 }
+    }
+
+    /// The grid-order corners in order around the micropolygon.
+    #[inline(always)]
+    fn ring(q: &[Vec3; 4]) -> [Vec3; 4] {
+        [q[0], q[1], q[3], q[2]]
     }
 }
 
