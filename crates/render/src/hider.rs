@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use crate::attributes::Attributes;
 use crate::camera::Camera;
-use crate::grid::Grid;
+use crate::grid::{Grid, V3s};
 use crate::math::{Bound3, Mat3, Mat4, Rect, Vec3};
 use crate::prim::dice::{dice_window, lattice_uv, DiceDefaults};
 use crate::prim::{dice, Piece, Shape, Split};
@@ -296,6 +296,22 @@ impl PartialOrd for Work {
 impl Ord for Work {
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
         self.zmin.total_cmp(&o.zmin).then(self.seq.cmp(&o.seq))
+    }
+}
+
+/// `m` applied to every point (`point`: with translation) or vector of `v`,
+/// in place.
+#[inline(always)]
+fn transform_planes(m: &Mat4, v: &mut V3s, point: bool) {
+    let (a, b, c, d) = (m.x_axis, m.y_axis, m.z_axis, m.w_axis);
+    let V3s { x, y, z } = v;
+    for ((x, y), z) in x.iter_mut().zip(y.iter_mut()).zip(z.iter_mut()) {
+        let (px, py, pz) = (*x, *y, *z);
+        let (mut rx, mut ry, mut rz) = ((a.x * px + b.x * py) + c.x * pz, (a.y * px + b.y * py) + c.y * pz, (a.z * px + b.z * py) + c.z * pz);
+        if point {
+            (rx, ry, rz) = (rx + d.x, ry + d.y, rz + d.z);
+        }
+        (*x, *y, *z) = (rx, ry, rz);
     }
 }
 
@@ -1504,20 +1520,27 @@ impl<'a> BucketState<'a> {
         let flip = (Mat3::from_mat4(m).determinant() < 0.0) != prim.attrs.inside;
         let is_points = grid.point_radius.is_some();
         let scale = Mat3::from_mat4(m).determinant().abs().cbrt();
-        for k in 0..grid.len() {
-            grid.p.set(k, m.transform_point3(grid.p.get(k)));
-            if !is_points {
-                let du = m.transform_vector3(grid.dpdu.get(k));
-                let dv = m.transform_vector3(grid.dpdv.get(k));
-                grid.dpdu.set(k, du);
-                grid.dpdv.set(k, dv);
-                let mut ng = du.cross(dv);
-                if flip {
-                    ng = -ng;
-                }
-                grid.ng.set(k, ng);
-                let n = if grid.has_n { nm * grid.n.get(k) } else { ng };
-                grid.n.set(k, n);
+        // Array by array (vector code; the same arithmetic as glam's
+        // transform_point3, transform_vector3, cross and Mat3 product).
+        transform_planes(&m, &mut grid.p, true);
+        if !is_points {
+            transform_planes(&m, &mut grid.dpdu, false);
+            transform_planes(&m, &mut grid.dpdv, false);
+            let sign = if flip { -1.0 } else { 1.0 };
+            let (du, dv, ng) = (&grid.dpdu, &grid.dpdv, &mut grid.ng);
+            for k in 0..du.len().min(dv.len()).min(ng.len()) {
+                let (ax, ay, az, bx, by, bz) = (du.x[k], du.y[k], du.z[k], dv.x[k], dv.y[k], dv.z[k]);
+                // Negation is exact: -(a x b) as `-ng` gives it.
+                ng.x[k] = sign * (ay * bz - by * az);
+                ng.y[k] = sign * (az * bx - bz * ax);
+                ng.z[k] = sign * (ax * by - bx * ay);
+            }
+            if grid.has_n {
+                let mut n = std::mem::take(&mut grid.n);
+                transform_planes(&Mat4::from_mat3(nm), &mut n, false);
+                grid.n = n;
+            } else {
+                grid.n.clone_from(&grid.ng);
             }
         }
         if let Some(r) = grid.point_radius.as_mut() {
