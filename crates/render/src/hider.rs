@@ -299,6 +299,13 @@ impl Ord for Work {
     }
 }
 
+/// `f` of a micropolygon's four corners (`ids`), inlined (the array's own
+/// `map` is not, in the hot loops).
+#[inline(always)]
+fn gather<T>(ids: &[usize; 4], f: impl Fn(usize) -> T) -> [T; 4] {
+    [f(ids[0]), f(ids[1]), f(ids[2]), f(ids[3])]
+}
+
 /// `m` applied to every point (`point`: with translation) or vector of `v`,
 /// in place.
 #[inline(always)]
@@ -1623,7 +1630,7 @@ impl<'a> BucketState<'a> {
                     // Crosses the eye plane: sample_grid decides.
                     return true;
                 }
-                let q = ids.map(|k| raster[k]);
+                let q = gather(&ids, |k| raster[k]);
                 if !self.mp_hidden(&q) {
                     return true;
                 }
@@ -1915,7 +1922,7 @@ impl<'a> BucketState<'a> {
         shapes.reserve((nu - 1) * (nv - 1));
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
-                shapes.push(sampled(i, j).then(|| MpShape::new(&corners(i, j).map(|k| raster[k]))));
+                shapes.push(sampled(i, j).then(|| MpShape::new(&gather(&corners(i, j), |k| raster[k]))));
             }
         }
         let mut winding = std::mem::take(&mut self.buf.winding);
@@ -1943,7 +1950,7 @@ impl<'a> BucketState<'a> {
             for i in 0..nu - 1 {
                 let Some(shape) = &shapes[j * (nu - 1) + i] else { continue };
                 let ids = corners(i, j);
-                let q = ids.map(|k| raster[k]);
+                let q = gather(&ids, |k| raster[k]);
                 let x0 = q.iter().map(|p| p.x).fold(f32::INFINITY, f32::min);
                 let x1 = q.iter().map(|p| p.x).fold(f32::NEG_INFINITY, f32::max);
                 let y0 = q.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
@@ -1963,8 +1970,8 @@ impl<'a> BucketState<'a> {
                     continue;
                 }
                 mpolys += 1;
-                let col = ids.map(|k| sh.ci.get(k));
-                let opa = ids.map(|k| sh.oi.get(k));
+                let col = gather(&ids, |k| sh.ci.get(k));
+                let opa = gather(&ids, |k| sh.oi.get(k));
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
