@@ -85,13 +85,20 @@ impl Sphere {
         self.phimin + v * (self.phimax - self.phimin)
     }
 
+    /// The position of longitude and latitude with these sines and cosines.
+    #[inline]
+    fn position(&self, (st, ct): (f32, f32), (sp, cp): (f32, f32)) -> Vec3 {
+        let r = self.radius;
+        Vec3::new(r * cp * ct, r * cp * st, r * sp)
+    }
+
     /// The point of longitude and latitude with these sines and cosines.
     #[inline]
     fn at(&self, (st, ct): (f32, f32), (sp, cp): (f32, f32)) -> SurfacePoint {
         let r = self.radius;
         let dphi = self.phimax - self.phimin;
         SurfacePoint {
-            p: Vec3::new(r * cp * ct, r * cp * st, r * sp),
+            p: self.position((st, ct), (sp, cp)),
             dpdu: Vec3::new(-r * cp * st, r * cp * ct, 0.0) * self.thetamax,
             dpdv: Vec3::new(-r * sp * ct, -r * sp * st, r * cp) * dphi,
         }
@@ -126,12 +133,10 @@ impl Surface for Sphere {
     fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
         out.clear();
         out.reserve(us.len() * vs.len());
-        let r = self.radius;
         let thetas: Vec<(f32, f32)> = us.iter().map(|&u| (u * self.thetamax).sin_cos()).collect();
         for &v in vs {
-            let (sp, cp) = self.phi(v).sin_cos();
-            // As in `at`.
-            out.extend(thetas.iter().map(|&(st, ct)| Vec3::new(r * cp * ct, r * cp * st, r * sp)));
+            let phi = self.phi(v).sin_cos();
+            out.extend(thetas.iter().map(|&theta| self.position(theta, phi)));
         }
     }
 
