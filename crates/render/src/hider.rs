@@ -1537,15 +1537,13 @@ impl<'a> BucketState<'a> {
             let (du, dv, ng) = (&grid.dpdu, &grid.dpdv, &mut grid.ng);
             for k in 0..du.len().min(dv.len()).min(ng.len()) {
                 let (ax, ay, az, bx, by, bz) = (du.x[k], du.y[k], du.z[k], dv.x[k], dv.y[k], dv.z[k]);
-                // Negation is exact: -(a x b) as `-ng` gives it.
+                // (-1 * x is -x exactly: the flipped normal as before.)
                 ng.x[k] = sign * (ay * bz - by * az);
                 ng.y[k] = sign * (az * bx - bz * ax);
                 ng.z[k] = sign * (ax * by - bx * ay);
             }
             if grid.has_n {
-                let mut n = std::mem::take(&mut grid.n);
-                transform_planes(&Mat4::from_mat3(nm), &mut n, false);
-                grid.n = n;
+                transform_planes(&Mat4::from_mat3(nm), &mut grid.n, false);
             } else {
                 grid.n.clone_from(&grid.ng);
             }
