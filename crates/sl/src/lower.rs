@@ -79,6 +79,33 @@ pub struct Compiled {
     pub globals: Vec<(&'static str, Reg)>,
     /// The body.
     pub code: Vec<Node>,
+    /// Whether the shader can observe how its surface is parametrised:
+    /// it names `u`, `v`, `s`, `t`, `du`, `dv`, `dPdu` or `dPdv`, or calls
+    /// `texture` without coordinates (which reads `s` and `t`) or `bump`.
+    /// A shader that does not sees the same surface however the renderer
+    /// lays its grid out (see the renderer's sphere caps): its derivatives
+    /// (`Du`, `Dv`, `area`, `calculatenormal`) are differences over the
+    /// grid, right for any parametrisation.
+    pub parametric: bool,
+}
+
+/// See [`Compiled::parametric`].
+fn reads_parametrisation(globals: &[(&'static str, Reg)], code: &[Node], params: &[ParamInfo]) -> bool {
+    const NAMES: [&str; 8] = ["u", "v", "s", "t", "du", "dv", "dPdu", "dPdv"];
+    if globals.iter().any(|g| NAMES.contains(&g.0)) {
+        return true;
+    }
+    let mut found = false;
+    let mut look = |i: &Inst| {
+        if let Inst::Call { f, .. } = i {
+            found |= matches!(f, Bi::Texture { coords: 0, .. } | Bi::Bump);
+        }
+    };
+    Node::visit_insts(code, &mut look);
+    for p in params {
+        Node::visit_insts(&p.default, &mut look);
+    }
+    found
 }
 
 impl Compiled {
@@ -209,7 +236,8 @@ pub fn lower(prog: &Program, def: &ShaderDef, varying_params: &[String]) -> Resu
         let keep: HashSet<Reg> = l.globals.iter().map(|g| g.1).chain(params.iter().map(|p| p.reg)).collect();
         crate::opt::propagate_copies(&mut code, &params, &mut l.regs, &keep);
         crate::opt::remove_dead(&mut code, &mut params, &keep);
-        return Ok(Compiled { kind: def.kind, name: def.name.clone(), regs: l.regs, params, globals: l.globals, code });
+        let parametric = reads_parametrisation(&l.globals, &code, &params);
+        return Ok(Compiled { kind: def.kind, name: def.name.clone(), regs: l.regs, params, globals: l.globals, code, parametric });
     }
     Err(vec![Diagnostic::new(def.span, "internal error: uniform inference did not settle")])
 }

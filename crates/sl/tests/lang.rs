@@ -223,3 +223,31 @@ fn calculatenormal_without_derivatives_keeps_n() {
     let n = sl::run(&inst, &g, &env).global(&c, "N").expect("N is used");
     close(&n, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, -1.0, -1.0, -1.0], 1e-6);
 }
+
+#[test]
+fn parametric_shaders_are_told_apart() {
+    // Reads of the parametrisation: the globals, texture without
+    // coordinates (s and t implicitly), bump, and a parameter's default.
+    let reads = [
+        "surface a() { Ci = color(u, v, 0); }",
+        "surface a() { Ci = s; }",
+        "surface a() { Ci = length(dPdu) * du; }",
+        "surface a(string m = \"x.tex\") { Ci = texture(m); }",
+        "surface a() { N = bump(\"x.tex\", N, dPdu, dPdv, 0); Ci = 1; }",
+        "surface a(varying float k = t) { Ci = k; }",
+    ];
+    for src in reads {
+        assert!(compiled(src).parametric, "{src}");
+    }
+    // Positions, normals, noise, derivatives by differences and texture
+    // at given coordinates do not depend on how the surface is laid out.
+    let free = [
+        "surface a() { Ci = Cs * noise(transform(\"object\", P)); Oi = Os; }",
+        "surface a() { Ci = area(P) + length(calculatenormal(P)) + Du(xcomp(P)); }",
+        "surface a(string m = \"x.tex\") { float x = xcomp(P); Ci = texture(m, x, x); }",
+        "surface a() { Ci = color(normalize(N) . normalize(I)); }",
+    ];
+    for src in free {
+        assert!(!compiled(src).parametric, "{src}");
+    }
+}
