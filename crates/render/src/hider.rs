@@ -1057,11 +1057,24 @@ impl<'a> BucketState<'a> {
                 self.shade_and_sample(prim, grid);
                 continue;
             }
-            let (nu, nv, split_u) = match w.rect {
-                None => (0, 0, depth % 2 == 0),
-                Some(_) => self.dice_rate(surf, &piece, prim),
+            if let Some(caps) = self.sphere_caps(&shape, &piece, prim) {
+                for c in caps {
+                    self.enqueue(&mut queue, &mut seq, w.prim, prim, Arc::new(Shape::SphereCap(Box::new(c))), Piece::WHOLE, depth + 1);
+                }
+                continue;
+            }
+            // A cap is diced whole at the rate found for its sphere, the
+            // same for both caps, whose edges then meet vertex for vertex.
+            let cap = match &*shape {
+                Shape::SphereCap(c) => Some(c.n),
+                _ => None,
             };
-            let too_big = nu == 0 || (nu - 1) * (nv - 1) > self.settings.grid_size;
+            let (nu, nv, split_u) = match (cap, w.rect) {
+                (Some(n), _) => (n, n, true),
+                (None, None) => (0, 0, depth % 2 == 0),
+                (None, Some(_)) => self.dice_rate(surf, &piece, prim),
+            };
+            let too_big = cap.is_none() && (nu == 0 || (nu - 1) * (nv - 1) > self.settings.grid_size);
             if too_big && depth < MAX_SPLIT_DEPTH {
                 match surf.split(&piece, split_u) {
                     Split::Pieces(ps) => {
@@ -1380,6 +1393,69 @@ impl<'a> BucketState<'a> {
         g.has_n = true;
         g.point_radius = Some(vec![r; layers]);
         Some(g)
+    }
+
+    /// A whole sphere as its two caps, the near and far sides of its
+    /// silhouette, each laid out evenly on screen (see
+    /// [`crate::prim::cap`]): only the side that can face the eye when it
+    /// is one-sided. Only where no shader can tell the layout from the
+    /// sphere's own: a whole sphere without displacement, of constant
+    /// primitive variables, whose shaders and lights do not read its
+    /// parametrisation ([`sl::Compiled::parametric`]), wholly in front of
+    /// the eye, and small enough on screen that each cap makes one grid
+    /// of at most four times the grid size at its ShadingRate.
+    fn sphere_caps(&self, shape: &Shape, piece: &Piece, prim: &PrimInstance) -> Option<Vec<crate::prim::cap::SphereCap>> {
+        use crate::prim::cap::SphereCap;
+        use crate::prim::{Surface, VarInterp};
+        let Shape::Sphere(sphere) = shape else { return None };
+        let whole = *piece == Piece::WHOLE
+            && sphere.radius > 0.0
+            && sphere.thetamax >= std::f32::consts::TAU
+            && sphere.phimin <= -std::f32::consts::FRAC_PI_2
+            && sphere.phimax >= std::f32::consts::FRAC_PI_2;
+        if !whole || prim.surface.displacement.is_some() || sphere.vars.iter().any(|v| !matches!(v.interp, VarInterp::Constant(_))) {
+            return None;
+        }
+        let sh = &prim.surface;
+        let mut shaders = std::iter::once(&sh.surface).chain(sh.atmosphere.as_ref()).chain(prim.lights.iter());
+        if shaders.any(|i| i.shader.parametric) {
+            return None;
+        }
+        let m = prim.camera_from_object;
+        let cb = sphere.bound(piece).transform(&m);
+        let perspective = self.camera.is_perspective();
+        if cb.min.z <= self.camera.near.max(1e-6) || cb.max.z > self.camera.far {
+            return None;
+        }
+        // The rate: the cap's area on screen over the ShadingRate (a
+        // side of at least 6 micropolygons: 24 around the silhouette, as
+        // for small primitives by their curvature).
+        const K: usize = 9;
+        let [probe, _] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, K, &sphere.vars)?;
+        let ts: Vec<f32> = (0..K).map(|i| lattice_uv(&Piece::WHOLE, K, K, i, 0).0).collect();
+        let mut pts = Vec::with_capacity(K * K);
+        probe.eval_positions(&ts, &ts, &mut pts);
+        let raster: Vec<Vec3> = pts.iter().map(|&p| self.camera.raster(m.transform_point3(p))).collect();
+        let mut area = 0.0f32;
+        for j in 0..K - 1 {
+            for i in 0..K - 1 {
+                let q = [raster[j * K + i], raster[j * K + i + 1], raster[(j + 1) * K + i + 1], raster[(j + 1) * K + i]];
+                area += 0.5 * (0..4).map(|k| q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y).sum::<f32>().abs();
+            }
+        }
+        let side = (area / prim.attrs.shading_rate.max(1e-4)).sqrt().ceil().max(6.0);
+        if side.is_nan() || side * side > (4 * self.settings.grid_size) as f32 {
+            return None;
+        }
+        let n = side as usize + 1;
+        let [near, far] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, n, &sphere.vars)?;
+        // One-sided, the side whose normal faces the eye: the near one,
+        // or the far one when the sphere is inside out.
+        Some(match (prim.attrs.sides == 1, prim.attrs.inside) {
+            (false, _) => vec![near, far],
+            (true, false) => vec![near],
+            (true, true) => vec![far],
+        })
     }
 
     /// The part of the `nu x nv` grid of `piece` that this bucket needs:

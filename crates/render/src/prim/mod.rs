@@ -8,6 +8,7 @@
 //! rectangle until the piece is small on screen, and dices it into a
 //! [`Grid`](crate::grid::Grid) with [`dice`].
 
+pub mod cap;
 pub mod curves;
 pub mod dice;
 pub mod nupatch;
@@ -220,6 +221,9 @@ shapes! {
     NuPatch(Box<nupatch::NuPatch>),
     Points(points::PointSet),
     Curve(Box<curves::Curve>),
+    /// One side of a sphere, laid out as the camera sees it (made by the
+    /// hider, never by a request).
+    SphereCap(Box<cap::SphereCap>),
 }
 
 /// A shape's payload as the pipeline's trait object, boxed or not.
@@ -243,4 +247,4 @@ macro_rules! boxed_surface_ref {
     )*};
 }
 
-boxed_surface_ref!(patch::PatchMesh, nupatch::NuPatch, curves::Curve);
+boxed_surface_ref!(patch::PatchMesh, nupatch::NuPatch, curves::Curve, cap::SphereCap);

@@ -1006,3 +1006,55 @@ fn bucket_size_does_not_change_the_pixels() {
         assert!(c.frames[0].image.rgba == one.frames[0].image.rgba, "buckets of {b} px differ from one bucket");
     }
 }
+
+/// The screen area (in raster pixels) of a sphere of radius `r` centred at
+/// camera-space `c`, seen through a perspective camera of `fov` degrees
+/// onto `res` pixels square: the ellipse where its silhouette cone meets
+/// the image plane, `pi f^2 sin^2 b cos b / (cos^2 t - sin^2 b)^(3/2)`
+/// (half angle `b`, `t` the angle of the cone's axis off the view axis).
+fn projected_sphere_area(c: [f64; 3], r: f64, fov: f64, res: f64) -> f64 {
+    let d = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    let (sb, cos_t) = (r / d, c[2] / d);
+    let cb = (1.0 - sb * sb).sqrt();
+    let f = 0.5 * res / (0.5 * fov.to_radians()).tan();
+    std::f64::consts::PI * f * f * sb * sb * cb / (cos_t * cos_t - sb * sb).powf(1.5)
+}
+
+#[test]
+fn whole_spheres_are_diced_evenly_on_screen() {
+    // A whole sphere whose shaders cannot tell its layout is diced as the
+    // eye sees it (two caps, each even on screen): at ShadingRate 16 a
+    // sphere of 30 pixels' radius takes 2 x 14^2 micropolygons, where its
+    // own lattice needs about twice as many. Its coverage is its disk's
+    // (orthographic) or its projected ellipse's (perspective, off-axis),
+    // two layers of opacity o seen through and one when one-sided, either
+    // way out.
+    let o = 0.4f32;
+    let two = 1.0 - (1.0 - f64::from(o)).powi(2);
+    let one_bucket = "Option \"limits\" \"bucketsize\" [200 200]\nPixelSamples 8 8\n";
+    let ortho = HEADER.replace("PixelSamples 4 4\n", one_bucket);
+    let persp = ortho.replace("ScreenWindow -1 1 -1 1\nProjection \"orthographic\"", "Projection \"perspective\" \"fov\" [30]");
+    let sphere = "AttributeBegin\nTranslate 0.13 -0.21 0\nRotate 37 1 1 0\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n";
+    let frame = |header: &str, place: &str, attrs: &str| {
+        let rib = format!("{header}WorldBegin\nSurface \"constant\"\nShadingRate 16\nOpacity {o} {o} {o}\n{attrs}{place}{sphere}WorldEnd\n");
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        c.frames.into_iter().next().expect("a frame")
+    };
+    let ortho_area = std::f64::consts::PI * 30.0 * 30.0;
+    let persp_area = projected_sphere_area([0.2 + 0.13, 0.15 - 0.21, 2.5], 0.3, 30.0, 200.0);
+    let cases = [(&ortho, "Translate 0 0 5\n", ortho_area), (&persp, "Translate 0.2 0.15 2.5\n", persp_area)];
+    for (header, place, area) in cases {
+        let f = frame(header, place, "");
+        let mp = f.stats.micropolygons.load(std::sync::atomic::Ordering::Relaxed);
+        let side = (area / 16.0).sqrt().ceil() as u64;
+        assert!(mp <= 2 * side * side, "{mp} micropolygons for {area:.0} px^2 (two caps of {side}^2)");
+        let got = mean(&f, 3) * 200.0 * 200.0;
+        assert!((got / (two * area) - 1.0).abs() < 0.005, "{place}: coverage {got:.1} vs {:.1}", two * area);
+        for attrs in ["Sides 1\n", "Sides 1\nReverseOrientation\n"] {
+            let got = mean(&frame(header, place, attrs), 3) * 200.0 * 200.0;
+            let expected = f64::from(o) * area;
+            assert!((got / expected - 1.0).abs() < 0.005, "{place}{attrs}: coverage {got:.1} vs {expected:.1}");
+        }
+    }
+}

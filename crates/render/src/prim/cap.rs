@@ -1,0 +1,343 @@
+//! A whole sphere laid out by what the camera sees of it: two caps, the
+//! near and the far side of its silhouette, each a grid even on screen.
+//!
+//! A sphere's own lattice is even in longitude and latitude: on screen its
+//! micropolygons shrink towards the poles and the silhouette, so that
+//! dicing to the ShadingRate at the largest makes most of them far
+//! smaller (a sphere seen from 60 degrees off its axis averages about 40%
+//! of the rate). Seen from the eye, a sphere is a disk; each cap maps the
+//! unit square onto that disk with the concentric map (Shirley and Chiu
+//! 1997, equal area) and the disk onto the sphere along the eye's rays, so
+//! that its micropolygons are of almost equal area on screen. The two caps
+//! meet on the silhouette circle, where their edge vertices are the same
+//! points bit for bit (the far cap is the near one's formula with its
+//! parameters swapped, so the same edge parameters give the same points),
+//! so there is no crack between them.
+//!
+//! The caps change only how the sphere is laid out, so the renderer uses
+//! them only where no shader can tell: whole spheres without displacement
+//! whose shaders read none of u, v, s, t, du, dv, dPdu, dPdv
+//! ([`sl::Compiled::parametric`]); see the hider.
+
+use crate::math::{Bound3, Mat4, Vec3};
+use crate::prim::{Piece, Surface, SurfacePoint, SurfaceVar};
+
+/// One cap of a sphere of radius `radius` about the object-space origin
+/// (see the module's documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SphereCap {
+    radius: f32,
+    /// From the eye towards the centre (object space, unit length).
+    axis: Vec3,
+    /// The disk's axes, `e1 x e2 = -axis` (the near cap's outward normal
+    /// at its middle).
+    e1: Vec3,
+    e2: Vec3,
+    /// Perspective: the tangent of the silhouette cone's half angle and the
+    /// eye's distance from the centre. Orthographic: both zero.
+    tan_b: f32,
+    dist: f32,
+    /// The far cap.
+    back: bool,
+    /// Vertices along each side of its grid (the same for both caps).
+    pub n: usize,
+    bound: Bound3,
+    vars: Vec<SurfaceVar>,
+}
+
+/// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk and
+/// its Jacobian `[[dX/dsx, dX/dsy], [dY/dsx, dY/dsy]]`.
+#[inline]
+fn concentric(sx: f32, sy: f32) -> (f32, f32, [[f32; 2]; 2]) {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
+    if sx.abs() >= sy.abs() {
+        if sx == 0.0 {
+            // The middle, where the map has a kink: its derivatives along
+            // the axes.
+            return (0.0, 0.0, [[1.0, 0.0], [0.0, 1.0]]);
+        }
+        let phi = FRAC_PI_4 * (sy / sx);
+        let (s, c) = phi.sin_cos();
+        (sx * c, sx * s, [[c + phi * s, -FRAC_PI_4 * s], [s - phi * c, FRAC_PI_4 * c]])
+    } else {
+        let phi = FRAC_PI_2 - FRAC_PI_4 * (sx / sy);
+        let (s, c) = phi.sin_cos();
+        let w = FRAC_PI_2 - phi;
+        (sy * c, sy * s, [[FRAC_PI_4 * s, c - w * s], [-FRAC_PI_4 * c, s + w * c]])
+    }
+}
+
+/// The least `h` the derivatives use: on the silhouette (`h = 0`) the
+/// caps' derivatives are infinite (the surface runs along the eye's ray).
+const H_MIN: f32 = 1e-3;
+
+impl SphereCap {
+    /// The near and far caps of `radius` (positive) seen from the eye that
+    /// `object_from_camera` places in object space (`perspective`: the
+    /// camera's origin; else looking along its z axis), with `n` vertices
+    /// a side; `None` when the eye is within 0.1% of the sphere.
+    pub fn pair(radius: f32, object_from_camera: &Mat4, perspective: bool, n: usize, vars: &[SurfaceVar]) -> Option<[SphereCap; 2]> {
+        if radius.is_nan() || radius <= 0.0 || n < 2 {
+            return None;
+        }
+        let (axis, tan_b, dist) = if perspective {
+            let eye = object_from_camera.transform_point3(Vec3::ZERO);
+            let d = eye.length();
+            if !d.is_finite() || d <= radius * 1.001 {
+                return None;
+            }
+            (-eye / d, radius / ((d - radius) * (d + radius)).sqrt(), d)
+        } else {
+            let a = object_from_camera.transform_vector3(Vec3::Z).normalize_or_zero();
+            if a == Vec3::ZERO {
+                return None;
+            }
+            (a, 0.0, 0.0)
+        };
+        let e1 = axis.any_orthonormal_vector();
+        let e2 = e1.cross(axis);
+        // The silhouette's plane: p . axis = -r^2 / d (0 orthographic).
+        let offset = if perspective { -radius * radius / dist } else { 0.0 };
+        let make = |back| SphereCap {
+            radius,
+            axis,
+            e1,
+            e2,
+            tan_b,
+            dist,
+            back,
+            n,
+            bound: cap_bound(radius, axis, offset, back),
+            vars: vars.to_vec(),
+        };
+        Some([make(false), make(true)])
+    }
+
+    /// Whether this is the far cap.
+    pub fn is_back(&self) -> bool {
+        self.back
+    }
+
+    /// Position, and with `derivs` dP/du and dP/dv, at `(u, v)`.
+    #[inline]
+    fn at(&self, u: f32, v: f32, derivs: bool) -> SurfacePoint {
+        // The far cap swaps its parameters: a reflection, which turns its
+        // normal outwards too, and its edge vertices are the near cap's.
+        let (p, q) = if self.back { (v, u) } else { (u, v) };
+        let (x, y, jac) = concentric(2.0 * p - 1.0, 2.0 * q - 1.0);
+        let r = self.radius;
+        let rho2 = (x * x + y * y).min(1.0);
+        // On the square's edge the point is on the silhouette exactly.
+        let edge = p == 0.0 || p == 1.0 || q == 0.0 || q == 1.0;
+        let h = if edge { 0.0 } else { (1.0 - rho2).sqrt() };
+        let sigma = if self.back { -1.0 } else { 1.0 };
+        // p = a * axis + b * (x e1 + y e2): along the eye's ray through
+        // the disk point, the near or far root (written about the centre,
+        // which keeps its precision far from the eye).
+        let (k, d) = (self.tan_b, self.dist);
+        let (a, b, den) = if k > 0.0 {
+            let den = 1.0 + k * k * rho2;
+            (-(sigma * r * h + d * k * k * rho2) / den, k * (d - sigma * r * h) / den, den)
+        } else {
+            (-sigma * r * h, r, 1.0)
+        };
+        let w = self.e1 * x + self.e2 * y;
+        let pos = self.axis * a + w * b;
+        if !derivs {
+            return SurfacePoint { p: pos, ..Default::default() };
+        }
+        // d/dx and d/dy of a and b.
+        let hd = h.max(H_MIN);
+        let dh = [-x / hd, -y / hd];
+        let drho2 = [2.0 * x, 2.0 * y];
+        let mut dpos = [Vec3::ZERO; 2];
+        for i in 0..2 {
+            let (da, db) = if k > 0.0 {
+                let dden = k * k * drho2[i];
+                let na = sigma * r * h + d * k * k * rho2;
+                let dna = sigma * r * dh[i] + d * k * k * drho2[i];
+                let nb = d - sigma * r * h;
+                let dnb = -sigma * r * dh[i];
+                (-(dna * den - na * dden) / (den * den), k * (dnb * den - nb * dden) / (den * den))
+            } else {
+                (-sigma * r * dh[i], 0.0)
+            };
+            let e = if i == 0 { self.e1 } else { self.e2 };
+            dpos[i] = self.axis * da + w * db + e * b;
+        }
+        // Through the concentric map, then (sx, sy) = 2 (p, q) - 1.
+        let dsx = (dpos[0] * jac[0][0] + dpos[1] * jac[1][0]) * 2.0;
+        let dsy = (dpos[0] * jac[0][1] + dpos[1] * jac[1][1]) * 2.0;
+        let (dpdu, dpdv) = if self.back { (dsy, dsx) } else { (dsx, dsy) };
+        SurfacePoint { p: pos, dpdu, dpdv }
+    }
+}
+
+/// The box of the cap of the sphere of radius `r` about the origin cut by
+/// the plane `p . axis = offset`: the near side (`p . axis <= offset`) or
+/// the far one, a little widened for rounding.
+fn cap_bound(r: f32, axis: Vec3, offset: f32, back: bool) -> Bound3 {
+    // The silhouette circle: centre axis * offset, radius rc.
+    let rc = (r * r - offset * offset).max(0.0).sqrt();
+    let inside = |dir: f32| {
+        // Whether r * e (dir = e . axis) lies on the cap's side.
+        let s = r * dir;
+        if back {
+            s >= offset
+        } else {
+            s <= offset
+        }
+    };
+    let mut lo = [0.0f32; 3];
+    let mut hi = [0.0f32; 3];
+    for i in 0..3 {
+        let c = axis[i];
+        let spread = rc * (1.0 - c * c).max(0.0).sqrt();
+        hi[i] = if inside(c) { r } else { (offset * c + spread).min(r) };
+        lo[i] = if inside(-c) { -r } else { (offset * c - spread).max(-r) };
+    }
+    let pad = 1e-4 * r;
+    Bound3 {
+        min: Vec3::from_array(lo) - Vec3::splat(pad),
+        max: Vec3::from_array(hi) + Vec3::splat(pad),
+    }
+}
+
+impl Surface for SphereCap {
+    fn bound(&self, piece: &Piece) -> Bound3 {
+        if *piece == Piece::WHOLE {
+            self.bound
+        } else {
+            let r = self.radius * (1.0 + 1e-4);
+            Bound3 { min: Vec3::splat(-r), max: Vec3::splat(r) }
+        }
+    }
+
+    fn eval(&self, u: f32, v: f32) -> SurfacePoint {
+        self.at(u, v, true)
+    }
+
+    fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
+        out.clear();
+        out.reserve(us.len() * vs.len());
+        for &v in vs {
+            out.extend(us.iter().map(|&u| self.at(u, v, false).p));
+        }
+    }
+
+    fn vars(&self) -> &[SurfaceVar] {
+        &self.vars
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prim::dice::lattice_uv;
+
+    fn caps(perspective: bool) -> [SphereCap; 2] {
+        // An eye 7 units off, at an angle to every axis.
+        // (The camera's z axis looks at the centre.)
+        let eye = Vec3::new(3.0, -5.0, 4.0);
+        let z = -eye.normalize();
+        let x = z.cross(Vec3::new(0.2, 0.1, 1.0)).normalize();
+        let object_from_camera = Mat4::from_cols(x.extend(0.0), z.cross(x).extend(0.0), z.extend(0.0), eye.extend(1.0));
+        SphereCap::pair(1.5, &object_from_camera, perspective, 9, &[]).expect("the eye is outside")
+    }
+
+    fn lattice(c: &SphereCap) -> Vec<(f32, f32)> {
+        (0..c.n).flat_map(|j| (0..c.n).map(move |i| lattice_uv(&Piece::WHOLE, c.n, c.n, i, j))).collect()
+    }
+
+    #[test]
+    fn caps_lie_on_the_sphere_within_their_bounds() {
+        for perspective in [true, false] {
+            for c in caps(perspective) {
+                for (u, v) in lattice(&c) {
+                    let p = c.eval(u, v).p;
+                    assert!((p.length() - 1.5).abs() < 1e-5, "{p} at ({u}, {v})");
+                    let b = c.bound(&Piece::WHOLE);
+                    assert!(p.cmpge(b.min).all() && p.cmple(b.max).all(), "{p} outside {b:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn caps_share_their_edge_vertices_bit_for_bit() {
+        for perspective in [true, false] {
+            let [front, back] = caps(perspective);
+            let n = front.n;
+            for k in 0..n {
+                for (i, j) in [(k, 0), (k, n - 1), (0, k), (n - 1, k)] {
+                    let (u, v) = lattice_uv(&Piece::WHOLE, n, n, i, j);
+                    // The far cap's vertex (j, i) is the near cap's (i, j).
+                    let (bu, bv) = lattice_uv(&Piece::WHOLE, n, n, j, i);
+                    assert_eq!(front.eval(u, v).p.to_array().map(f32::to_bits), back.eval(bu, bv).p.to_array().map(f32::to_bits));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_near_cap_faces_the_eye_and_both_normals_point_out() {
+        let eye = Vec3::new(3.0, -5.0, 4.0);
+        let [front, back] = caps(true);
+        for (u, v) in lattice(&front) {
+            if u == 0.0 || u == 1.0 || v == 0.0 || v == 1.0 {
+                continue;
+            }
+            for (c, near) in [(&front, true), (&back, false)] {
+                let sp = c.eval(u, v);
+                let ng = sp.dpdu.cross(sp.dpdv);
+                assert!(ng.dot(sp.p) > 0.0, "inward normal at ({u}, {v})");
+                // A point on the near side sees the eye from above its
+                // tangent plane.
+                assert_eq!((eye - sp.p).dot(sp.p) > 0.0, near, "({u}, {v})");
+            }
+        }
+    }
+
+    #[test]
+    fn derivatives_match_differences() {
+        for perspective in [true, false] {
+            for c in caps(perspective) {
+                for (u, v) in [(0.3, 0.6), (0.55, 0.2), (0.8, 0.75), (0.5, 0.5)] {
+                    let sp = c.eval(u, v);
+                    let e = 1e-3;
+                    let du = (c.eval(u + e, v).p - c.eval(u - e, v).p) / (2.0 * e);
+                    let dv = (c.eval(u, v + e).p - c.eval(u, v - e).p) / (2.0 * e);
+                    assert!((du - sp.dpdu).length() < 2e-2 * du.length().max(1.0), "{du} vs {}", sp.dpdu);
+                    assert!((dv - sp.dpdv).length() < 2e-2 * dv.length().max(1.0), "{dv} vs {}", sp.dpdv);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn micropolygons_are_of_almost_equal_area_seen_from_the_eye() {
+        // Orthographic: the projected area of each lattice cell, along the
+        // axis, is the disk's (pi r^2) over the cells, within 15%.
+        let [front, _] = caps(false);
+        let n = front.n;
+        let proj = |p: Vec3| (p.dot(front.e1), p.dot(front.e2));
+        let at = |i: usize, j: usize| {
+            let (u, v) = lattice_uv(&Piece::WHOLE, n, n, i, j);
+            proj(front.eval(u, v).p)
+        };
+        let mean = std::f32::consts::PI * 1.5 * 1.5 / ((n - 1) * (n - 1)) as f32;
+        let mut total = 0.0;
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+                let a = 0.5 * (0..4).map(|k| q[k].0 * q[(k + 1) % 4].1 - q[(k + 1) % 4].0 * q[k].1).sum::<f32>();
+                total += a.abs();
+                assert!((a.abs() / mean - 1.0).abs() < 0.15 || i == 0 || j == 0 || i == n - 2 || j == n - 2, "cell ({i}, {j}): {a} vs {mean}");
+            }
+        }
+        // The cells tile the inscribed polygon of 4 (n - 1) sides.
+        let m = 4.0 * (n - 1) as f32;
+        let polygon = 0.5 * m * 1.5 * 1.5 * (std::f32::consts::TAU / m).sin();
+        assert!((total / polygon - 1.0).abs() < 1e-3, "{total} vs {polygon}");
+    }
+}
