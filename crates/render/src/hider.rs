@@ -1429,20 +1429,18 @@ impl<'a> BucketState<'a> {
         }
         // The rate: the cap's area on screen over the ShadingRate (a
         // side of at least 6 micropolygons: 24 around the silhouette, as
-        // for small primitives by their curvature).
-        const K: usize = 9;
-        let [probe, _] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, K, &sphere.vars)?;
-        let ts: Vec<f32> = (0..K).map(|i| lattice_uv(&Piece::WHOLE, K, K, i, 0).0).collect();
-        let mut pts = Vec::with_capacity(K * K);
-        probe.eval_positions(&ts, &ts, &mut pts);
-        let raster: Vec<Vec3> = pts.iter().map(|&p| self.camera.raster(m.transform_point3(p))).collect();
-        let mut area = 0.0f32;
-        for j in 0..K - 1 {
-            for i in 0..K - 1 {
-                let q = [raster[j * K + i], raster[j * K + i + 1], raster[(j + 1) * K + i + 1], raster[(j + 1) * K + i]];
-                area += 0.5 * (0..4).map(|k| q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y).sum::<f32>().abs();
-            }
+        // for small primitives by their curvature). The area is that of
+        // the silhouette's outline, a polygon of 16 sides on screen, over
+        // the part of its circle such a polygon covers.
+        const M: usize = 16;
+        let [probe, _] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, 2, &sphere.vars)?;
+        let mut ring = [Vec3::ZERO; M];
+        for (r, p) in ring.iter_mut().zip(probe.silhouette(M)) {
+            *r = self.camera.raster(m.transform_point3(p));
         }
+        let polygon = 0.5 * (0..M).map(|k| ring[k].x * ring[(k + 1) % M].y - ring[(k + 1) % M].x * ring[k].y).sum::<f32>().abs();
+        let inscribed = (std::f32::consts::TAU / M as f32).sin() * M as f32 / std::f32::consts::TAU;
+        let area = polygon / inscribed;
         let side = (area / prim.attrs.shading_rate.max(1e-4)).sqrt().ceil().max(6.0);
         if side.is_nan() || side * side > (4 * self.settings.grid_size) as f32 {
             return None;

@@ -45,25 +45,37 @@ pub struct SphereCap {
     vars: Vec<SurfaceVar>,
 }
 
+/// `(sin x, cos x)` for `|x| <= pi / 4`, by their Taylor series to the
+/// terms below 2e-9 there (within an ulp or two of the library's, and
+/// several times faster).
+#[inline(always)]
+fn sin_cos_quarter(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let s = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
+    let c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 + x2 * (-1.0 / 3_628_800.0)))));
+    (s, c)
+}
+
 /// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk and
 /// its Jacobian `[[dX/dsx, dX/dsy], [dY/dsx, dY/dsy]]`.
 #[inline]
 fn concentric(sx: f32, sy: f32) -> (f32, f32, [[f32; 2]; 2]) {
-    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
+    use std::f32::consts::FRAC_PI_4;
     if sx.abs() >= sy.abs() {
         if sx == 0.0 {
             // The middle, where the map has a kink: its derivatives along
             // the axes.
             return (0.0, 0.0, [[1.0, 0.0], [0.0, 1.0]]);
         }
+        // Angle phi = pi/4 sy/sx from the x axis, radius sx.
         let phi = FRAC_PI_4 * (sy / sx);
-        let (s, c) = phi.sin_cos();
+        let (s, c) = sin_cos_quarter(phi);
         (sx * c, sx * s, [[c + phi * s, -FRAC_PI_4 * s], [s - phi * c, FRAC_PI_4 * c]])
     } else {
-        let phi = FRAC_PI_2 - FRAC_PI_4 * (sx / sy);
-        let (s, c) = phi.sin_cos();
-        let w = FRAC_PI_2 - phi;
-        (sy * c, sy * s, [[FRAC_PI_4 * s, c - w * s], [-FRAC_PI_4 * c, s + w * c]])
+        // Angle pi/2 - psi, psi = pi/4 sx/sy, radius sy.
+        let psi = FRAC_PI_4 * (sx / sy);
+        let (s, c) = sin_cos_quarter(psi);
+        (sy * s, sy * c, [[FRAC_PI_4 * c, s - psi * c], [-FRAC_PI_4 * s, c + psi * s]])
     }
 }
 
@@ -118,6 +130,17 @@ impl SphereCap {
         self.back
     }
 
+    /// `m` points evenly around the silhouette circle, where the caps
+    /// meet (object space).
+    pub fn silhouette(&self, m: usize) -> impl Iterator<Item = Vec3> + '_ {
+        let (k, d) = (self.tan_b, self.dist);
+        let (a, b) = if k > 0.0 { (-(d * k * k) / (1.0 + k * k), k * d / (1.0 + k * k)) } else { (0.0, self.radius) };
+        (0..m).map(move |i| {
+            let (y, x) = (std::f32::consts::TAU * i as f32 / m as f32).sin_cos();
+            self.axis * a + (self.e1 * x + self.e2 * y) * b
+        })
+    }
+
     /// Position, and with `derivs` dP/du and dP/dv, at `(u, v)`.
     #[inline]
     fn at(&self, u: f32, v: f32, derivs: bool) -> SurfacePoint {
@@ -137,7 +160,8 @@ impl SphereCap {
         let (k, d) = (self.tan_b, self.dist);
         let (a, b, den) = if k > 0.0 {
             let den = 1.0 + k * k * rho2;
-            (-(sigma * r * h + d * k * k * rho2) / den, k * (d - sigma * r * h) / den, den)
+            let inv = 1.0 / den;
+            (-(sigma * r * h + d * k * k * rho2) * inv, k * (d - sigma * r * h) * inv, den)
         } else {
             (-sigma * r * h, r, 1.0)
         };
@@ -158,7 +182,8 @@ impl SphereCap {
                 let dna = sigma * r * dh[i] + d * k * k * drho2[i];
                 let nb = d - sigma * r * h;
                 let dnb = -sigma * r * dh[i];
-                (-(dna * den - na * dden) / (den * den), k * (dnb * den - nb * dden) / (den * den))
+                let inv2 = 1.0 / (den * den);
+                (-(dna * den - na * dden) * inv2, k * (dnb * den - nb * dden) * inv2)
             } else {
                 (-sigma * r * dh[i], 0.0)
             };
@@ -247,6 +272,27 @@ mod tests {
 
     fn lattice(c: &SphereCap) -> Vec<(f32, f32)> {
         (0..c.n).flat_map(|j| (0..c.n).map(move |i| lattice_uv(&Piece::WHOLE, c.n, c.n, i, j))).collect()
+    }
+
+    #[test]
+    fn quarter_sine_and_cosine_match_the_library() {
+        for i in -1000..=1000 {
+            let x = std::f32::consts::FRAC_PI_4 * i as f32 / 1000.0;
+            let (s, c) = sin_cos_quarter(x);
+            assert!((s - x.sin()).abs() <= 2.0 * f32::EPSILON && (c - x.cos()).abs() <= 2.0 * f32::EPSILON, "{x}");
+        }
+    }
+
+    #[test]
+    fn the_silhouette_is_where_the_eye_sees_the_sphere_edge_on() {
+        let eye = Vec3::new(3.0, -5.0, 4.0);
+        for c in caps(true) {
+            for p in c.silhouette(12) {
+                assert!((p.length() - 1.5).abs() < 1e-5, "{p}");
+                // The ray from the eye touches the sphere there.
+                assert!((eye - p).normalize().dot(p / 1.5).abs() < 1e-5, "{p}");
+            }
+        }
     }
 
     #[test]
