@@ -1034,8 +1034,8 @@ fn whole_spheres_are_diced_evenly_on_screen() {
     let one_bucket = "Option \"limits\" \"bucketsize\" [200 200]\nPixelSamples 8 8\n";
     let ortho = HEADER.replace("PixelSamples 4 4\n", one_bucket);
     let persp = ortho.replace("ScreenWindow -1 1 -1 1\nProjection \"orthographic\"", "Projection \"perspective\" \"fov\" [30]");
-    let sphere = "AttributeBegin\nTranslate 0.13 -0.21 0\nRotate 37 1 1 0\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n";
     let frame = |header: &str, place: &str, attrs: &str| {
+        let sphere = "AttributeBegin\nTranslate 0.13 -0.21 0\nRotate 37 1 1 0\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n";
         let rib = format!("{header}WorldBegin\nSurface \"constant\"\nShadingRate 16\nOpacity {o} {o} {o}\n{attrs}{place}{sphere}WorldEnd\n");
         let c = render(&rib);
         assert!(c.errors.is_empty(), "{:?}", c.errors);
@@ -1043,7 +1043,13 @@ fn whole_spheres_are_diced_evenly_on_screen() {
     };
     let ortho_area = std::f64::consts::PI * 30.0 * 30.0;
     let persp_area = projected_sphere_area([0.2 + 0.13, 0.15 - 0.21, 2.5], 0.3, 30.0, 200.0);
-    let cases = [(&ortho, "Translate 0 0 5\n", ortho_area), (&persp, "Translate 0.2 0.15 2.5\n", persp_area)];
+    // (Squashed to an ellipsoid, its outline is an ellipse of half the
+    // area: the caps are found in object space, where it is a sphere.)
+    let cases = [
+        (&ortho, "Translate 0 0 5\n", ortho_area),
+        (&ortho, "Translate 0 0 5\nScale 1 0.5 1\n", 0.5 * ortho_area),
+        (&persp, "Translate 0.2 0.15 2.5\n", persp_area),
+    ];
     for (header, place, area) in cases {
         let f = frame(header, place, "");
         let mp = f.stats.micropolygons.load(std::sync::atomic::Ordering::Relaxed);
