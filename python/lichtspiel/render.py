@@ -24,12 +24,15 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
-
-import numpy as np
-import numpy.typing as npt
+from typing import TYPE_CHECKING, Any
 
 from lichtspiel import _core
+
+if TYPE_CHECKING:
+    # Only for the annotations: rendering to files needs no numpy, and
+    # importing it costs a tenth of a second and starts its BLAS threads.
+    import numpy as np
+    import numpy.typing as npt
 
 __all__ = ["Frame", "RenderResult", "render_file"]
 
