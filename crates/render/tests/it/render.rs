@@ -1064,3 +1064,41 @@ fn whole_spheres_are_diced_evenly_on_screen() {
         }
     }
 }
+
+#[test]
+fn spheres_diced_as_the_eye_sees_them_follow_the_cosine_law() {
+    // As `lambertian_sphere_follows_the_cosine_law`, but a sphere of 30
+    // pixels' radius at ShadingRate 4, which is diced as two caps (about
+    // 2 x 2 pixels' micropolygons, each shaded at its corners by the
+    // caps' normals): brightness = N . L = -nz, within the shading's
+    // interpolation over a micropolygon. That is coarse towards the limb,
+    // where N . L changes fastest on screen: micropolygons of 4 pixels
+    // there miss the curve by up to 0.08 (measured 0.078; the sphere's
+    // own lattice, which dices 2.3 times as many, smaller towards the
+    // limb, 0.051), and by 0.017 on average (0.010).
+    let rib = format!(
+        "{HEADER}WorldBegin\nLightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [0 0 1] \"intensity\" 1\n\
+         Surface \"matte\" \"Ka\" 0 \"Kd\" 1\nShadingRate 4\nTranslate 0.1 -0.2 5\nRotate 50 1 0.3 0\nSphere 0.3 -0.3 0.3 360\nWorldEnd\n"
+    );
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let f = &c.frames[0];
+    let mp = f.stats.micropolygons.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(mp < 1000, "{mp} micropolygons: not diced as caps");
+    let fb = &f.image;
+    let (mut worst, mut sum, mut n): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for py in 0..fb.height {
+        for px in 0..fb.width {
+            let x = ((px as f64 + 0.5) / 100.0 - 1.0 - 0.1) / 0.3;
+            let y = (1.0 - (py as f64 + 0.5) / 100.0 + 0.2) / 0.3;
+            let r2 = x * x + y * y;
+            if r2 > 0.8 {
+                continue;
+            }
+            let got = fb.rgba[(py * fb.width + px) * 4] as f64;
+            let e = (got - (1.0 - r2).sqrt()).abs();
+            (worst, sum, n) = (worst.max(e), sum + e, n + 1.0);
+        }
+    }
+    assert!(worst < 0.09 && sum / n < 0.02, "deviation from the cosine law: largest {worst}, mean {}", sum / n);
+}
