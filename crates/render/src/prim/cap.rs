@@ -56,32 +56,23 @@ fn sin_cos_quarter(x: f32) -> (f32, f32) {
     (s, c)
 }
 
-/// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk and
-/// its Jacobian `[[dX/dsx, dX/dsy], [dY/dsx, dY/dsy]]`.
+/// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk.
 #[inline]
-fn concentric(sx: f32, sy: f32) -> (f32, f32, [[f32; 2]; 2]) {
+fn concentric(sx: f32, sy: f32) -> (f32, f32) {
     use std::f32::consts::FRAC_PI_4;
     if sx.abs() >= sy.abs() {
         if sx == 0.0 {
-            // The middle, where the map has a kink: its derivatives along
-            // the axes.
-            return (0.0, 0.0, [[1.0, 0.0], [0.0, 1.0]]);
+            return (0.0, 0.0);
         }
-        // Angle phi = pi/4 sy/sx from the x axis, radius sx.
-        let phi = FRAC_PI_4 * (sy / sx);
-        let (s, c) = sin_cos_quarter(phi);
-        (sx * c, sx * s, [[c + phi * s, -FRAC_PI_4 * s], [s - phi * c, FRAC_PI_4 * c]])
+        // Angle pi/4 sy/sx from the x axis, radius sx.
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (sy / sx));
+        (sx * c, sx * s)
     } else {
         // Angle pi/2 - psi, psi = pi/4 sx/sy, radius sy.
-        let psi = FRAC_PI_4 * (sx / sy);
-        let (s, c) = sin_cos_quarter(psi);
-        (sy * s, sy * c, [[FRAC_PI_4 * c, s - psi * c], [-FRAC_PI_4 * s, c + psi * s]])
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (sx / sy));
+        (sy * s, sy * c)
     }
 }
-
-/// The least `h` the derivatives use: on the silhouette (`h = 0`) the
-/// caps' derivatives are infinite (the surface runs along the eye's ray).
-const H_MIN: f32 = 1e-3;
 
 impl SphereCap {
     /// The near and far caps of `radius` (positive) seen from the eye that
@@ -141,13 +132,14 @@ impl SphereCap {
         })
     }
 
-    /// Position, and with `derivs` dP/du and dP/dv, at `(u, v)`.
+    /// Position, and with `tangents` the tangents of [`Surface::eval`], at
+    /// `(u, v)`.
     #[inline]
-    fn at(&self, u: f32, v: f32, derivs: bool) -> SurfacePoint {
+    fn at(&self, u: f32, v: f32, tangents: bool) -> SurfacePoint {
         // The far cap swaps its parameters: a reflection, which turns its
         // normal outwards too, and its edge vertices are the near cap's.
         let (p, q) = if self.back { (v, u) } else { (u, v) };
-        let (x, y, jac) = concentric(2.0 * p - 1.0, 2.0 * q - 1.0);
+        let (x, y) = concentric(2.0 * p - 1.0, 2.0 * q - 1.0);
         let r = self.radius;
         let rho2 = (x * x + y * y).min(1.0);
         // On the square's edge the point is on the silhouette exactly.
@@ -158,43 +150,22 @@ impl SphereCap {
         // the disk point, the near or far root (written about the centre,
         // which keeps its precision far from the eye).
         let (k, d) = (self.tan_b, self.dist);
-        let (a, b, den) = if k > 0.0 {
-            let den = 1.0 + k * k * rho2;
-            let inv = 1.0 / den;
-            (-(sigma * r * h + d * k * k * rho2) * inv, k * (d - sigma * r * h) * inv, den)
+        let (a, b) = if k > 0.0 {
+            let inv = 1.0 / (1.0 + k * k * rho2);
+            (-(sigma * r * h + d * k * k * rho2) * inv, k * (d - sigma * r * h) * inv)
         } else {
-            (-sigma * r * h, r, 1.0)
+            (-sigma * r * h, r)
         };
         let w = self.e1 * x + self.e2 * y;
         let pos = self.axis * a + w * b;
-        if !derivs {
+        if !tangents {
             return SurfacePoint { p: pos, ..Default::default() };
         }
-        // d/dx and d/dy of a and b.
-        let hd = h.max(H_MIN);
-        let dh = [-x / hd, -y / hd];
-        let drho2 = [2.0 * x, 2.0 * y];
-        let mut dpos = [Vec3::ZERO; 2];
-        for i in 0..2 {
-            let (da, db) = if k > 0.0 {
-                let dden = k * k * drho2[i];
-                let na = sigma * r * h + d * k * k * rho2;
-                let dna = sigma * r * dh[i] + d * k * k * drho2[i];
-                let nb = d - sigma * r * h;
-                let dnb = -sigma * r * dh[i];
-                let inv2 = 1.0 / (den * den);
-                (-(dna * den - na * dden) * inv2, k * (dnb * den - nb * dden) * inv2)
-            } else {
-                (-sigma * r * dh[i], 0.0)
-            };
-            let e = if i == 0 { self.e1 } else { self.e2 };
-            dpos[i] = self.axis * da + w * db + e * b;
-        }
-        // Through the concentric map, then (sx, sy) = 2 (p, q) - 1.
-        let dsx = (dpos[0] * jac[0][0] + dpos[1] * jac[1][0]) * 2.0;
-        let dsy = (dpos[0] * jac[0][1] + dpos[1] * jac[1][1]) * 2.0;
-        let (dpdu, dpdv) = if self.back { (dsy, dsx) } else { (dsx, dsy) };
-        SurfacePoint { p: pos, dpdu, dpdv }
+        // Tangents whose cross product is the outward unit normal exactly
+        // (see `Surface for SphereCap`).
+        let n = pos / r;
+        let t = n.any_orthonormal_vector();
+        SurfacePoint { p: pos, dpdu: t, dpdv: n.cross(t) }
     }
 }
 
@@ -228,6 +199,12 @@ fn cap_bound(r: f32, axis: Vec3, offset: f32, back: bool) -> Bound3 {
     }
 }
 
+/// A cap's `dpdu` and `dpdv` are not its derivatives but two tangents
+/// whose cross product is the sphere's outward unit normal, exactly (also on
+/// the silhouette, where the derivatives are infinite): they make Ng and,
+/// with no `N`, N. The shaders a cap is given cannot read dPdu, dPdv, du
+/// or dv ([`sl::Compiled::parametric`]); their derivatives (`Du`, `Dv`,
+/// `area`, `calculatenormal`) are differences over the grid.
 impl Surface for SphereCap {
     fn bound(&self, piece: &Piece) -> Bound3 {
         if *piece == Piece::WHOLE {
@@ -345,16 +322,13 @@ mod tests {
     }
 
     #[test]
-    fn derivatives_match_differences() {
+    fn tangents_give_the_outward_unit_normal() {
         for perspective in [true, false] {
             for c in caps(perspective) {
-                for (u, v) in [(0.3, 0.6), (0.55, 0.2), (0.8, 0.75), (0.5, 0.5)] {
+                for (u, v) in lattice(&c) {
                     let sp = c.eval(u, v);
-                    let e = 1e-3;
-                    let du = (c.eval(u + e, v).p - c.eval(u - e, v).p) / (2.0 * e);
-                    let dv = (c.eval(u, v + e).p - c.eval(u, v - e).p) / (2.0 * e);
-                    assert!((du - sp.dpdu).length() < 2e-2 * du.length().max(1.0), "{du} vs {}", sp.dpdu);
-                    assert!((dv - sp.dpdv).length() < 2e-2 * dv.length().max(1.0), "{dv} vs {}", sp.dpdv);
+                    let ng = sp.dpdu.cross(sp.dpdv);
+                    assert!((ng - sp.p / 1.5).length() < 1e-5, "{ng} at {}", sp.p);
                 }
             }
         }
