@@ -643,6 +643,7 @@ struct Scratch {
     values: Vec<SampleValue>,
     wx: Vec<f32>,
     wy: Vec<f32>,
+    filter_sums: Vec<[f32; 5]>,
 }
 
 impl Scratch {
@@ -2783,8 +2784,56 @@ fn render_bucket<'s>(
                 }
             }
         }
-        filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, (dx, dy), _| wx[i * kx + dx] * wy[i * ky + dy]);
-        (buf.wx, buf.wy) = (wx, wy);
+        // Each sample into the pixels its factors reach (a weight of zero
+        // adds nothing, as in `filter_tile`). Taken source pixel by source
+        // pixel in order, every pixel sums its samples in `filter_tile`'s
+        // order, with the same products: the same values bit for bit, at
+        // the cost of the weights that are not zero (a Gaussian of width 2
+        // reaches 4 of the 9 pixels around a sample).
+        let (tw, th) = (px1 - px0, py1 - py0);
+        let mut sums = std::mem::take(&mut buf.filter_sums);
+        refill(&mut sums, tw * th, [0.0f32; 5]);
+        let (tx0, tx1, ty0, ty1) = (px0 as i64, px1 as i64, py0 as i64, py1 as i64);
+        for qy in s.y0..s.y0 + s.h as i64 {
+            for qx in s.x0..s.x0 + s.w as i64 {
+                let i0 = s.index(qx, qy, 0);
+                for (i, v) in (i0..).zip(&values[i0..i0 + ns]) {
+                    for dy in 0..ky {
+                        let py = qy + dy as i64 - my;
+                        let fy = wy[i * ky + dy];
+                        if py < ty0 || py >= ty1 || fy == 0.0 {
+                            continue;
+                        }
+                        for dx in 0..kx {
+                            let px = qx + dx as i64 - mx;
+                            let w = wx[i * kx + dx] * fy;
+                            if px < tx0 || px >= tx1 || w == 0.0 {
+                                continue;
+                            }
+                            let acc = &mut sums[(py - ty0) as usize * tw + (px - tx0) as usize];
+                            acc[0] += w * v.c[0];
+                            acc[1] += w * v.c[1];
+                            acc[2] += w * v.c[2];
+                            acc[3] += w * v.a;
+                            acc[4] += w;
+                        }
+                    }
+                }
+            }
+        }
+        for py in ty0..ty1 {
+            for px in tx0..tx1 {
+                let o = (py - ty0) as usize * tw + (px - tx0) as usize;
+                let acc = &sums[o];
+                if acc[4] != 0.0 {
+                    for k in 0..4 {
+                        rgba[o * 4 + k] = acc[k] / acc[4];
+                    }
+                }
+                zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
+            }
+        }
+        (buf.wx, buf.wy, buf.filter_sums) = (wx, wy, sums);
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
