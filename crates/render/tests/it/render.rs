@@ -66,28 +66,45 @@ fn sphere_coverage_matches_its_disk() {
 #[test]
 fn lambertian_sphere_follows_the_cosine_law() {
     // A distant light along the view direction: brightness = N . L = -nz.
+    let f = lit_sphere(0.25, "Translate 0 0 5\n", 0.9);
+    let (worst, _) = cosine_law_errors(&f, (0.0, 0.0), 0.9);
+    assert!(worst < 0.01, "largest deviation from the cosine law: {worst}");
+}
+
+/// A matte sphere of `radius` placed by `place`, at ShadingRate `rate`,
+/// lit by a distant light from the eye.
+fn lit_sphere(rate: f32, place: &str, radius: f32) -> Frame {
     let rib = format!(
         "{HEADER}WorldBegin\nLightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [0 0 1] \"intensity\" 1\n\
-         Surface \"matte\" \"Ka\" 0 \"Kd\" 1\nShadingRate 0.25\nTranslate 0 0 5\nSphere 0.9 -0.9 0.9 360\nWorldEnd\n"
+         Surface \"matte\" \"Ka\" 0 \"Kd\" 1\nShadingRate {rate}\n{place}Sphere {radius} {} {radius} 360\nWorldEnd\n",
+        -radius
     );
     let c = render(&rib);
     assert!(c.errors.is_empty(), "{:?}", c.errors);
-    let fb = &c.frames[0].image;
-    let mut worst: f64 = 0.0;
+    c.frames.into_iter().next().expect("a frame")
+}
+
+/// The largest and the mean deviation of a frame's red channel from the
+/// cosine law `sqrt(1 - r^2)` of a sphere of radius `radius` about
+/// `centre` (orthographic, the HEADER's screen, lit from the eye), over
+/// the pixels within r^2 <= 0.8 of it.
+fn cosine_law_errors(f: &Frame, (cx, cy): (f64, f64), radius: f64) -> (f64, f64) {
+    let fb = &f.image;
+    let (mut worst, mut sum, mut n): (f64, f64, f64) = (0.0, 0.0, 0.0);
     for py in 0..fb.height {
         for px in 0..fb.width {
-            let x = (px as f64 + 0.5) / 100.0 - 1.0;
-            let y = 1.0 - (py as f64 + 0.5) / 100.0;
-            let r2 = (x * x + y * y) / 0.81;
+            let x = ((px as f64 + 0.5) / 100.0 - 1.0 - cx) / radius;
+            let y = (1.0 - (py as f64 + 0.5) / 100.0 - cy) / radius;
+            let r2 = x * x + y * y;
             if r2 > 0.8 {
                 continue;
             }
-            let expected = (1.0 - r2).sqrt();
             let got = fb.rgba[(py * fb.width + px) * 4] as f64;
-            worst = worst.max((got - expected).abs());
+            let e = (got - (1.0 - r2).sqrt()).abs();
+            (worst, sum, n) = (worst.max(e), sum + e, n + 1.0);
         }
     }
-    assert!(worst < 0.01, "largest deviation from the cosine law: {worst}");
+    (worst, sum / n)
 }
 
 #[test]
@@ -1076,29 +1093,9 @@ fn spheres_diced_as_the_eye_sees_them_follow_the_cosine_law() {
     // there miss the curve by up to 0.08 (measured 0.078; the sphere's
     // own lattice, which dices 2.3 times as many, smaller towards the
     // limb, 0.051), and by 0.017 on average (0.010).
-    let rib = format!(
-        "{HEADER}WorldBegin\nLightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [0 0 1] \"intensity\" 1\n\
-         Surface \"matte\" \"Ka\" 0 \"Kd\" 1\nShadingRate 4\nTranslate 0.1 -0.2 5\nRotate 50 1 0.3 0\nSphere 0.3 -0.3 0.3 360\nWorldEnd\n"
-    );
-    let c = render(&rib);
-    assert!(c.errors.is_empty(), "{:?}", c.errors);
-    let f = &c.frames[0];
+    let f = &lit_sphere(4.0, "Translate 0.1 -0.2 5\nRotate 50 1 0.3 0\n", 0.3);
     let mp = f.stats.micropolygons.load(std::sync::atomic::Ordering::Relaxed);
     assert!(mp < 1000, "{mp} micropolygons: not diced as caps");
-    let fb = &f.image;
-    let (mut worst, mut sum, mut n): (f64, f64, f64) = (0.0, 0.0, 0.0);
-    for py in 0..fb.height {
-        for px in 0..fb.width {
-            let x = ((px as f64 + 0.5) / 100.0 - 1.0 - 0.1) / 0.3;
-            let y = (1.0 - (py as f64 + 0.5) / 100.0 + 0.2) / 0.3;
-            let r2 = x * x + y * y;
-            if r2 > 0.8 {
-                continue;
-            }
-            let got = fb.rgba[(py * fb.width + px) * 4] as f64;
-            let e = (got - (1.0 - r2).sqrt()).abs();
-            (worst, sum, n) = (worst.max(e), sum + e, n + 1.0);
-        }
-    }
-    assert!(worst < 0.09 && sum / n < 0.02, "deviation from the cosine law: largest {worst}, mean {}", sum / n);
+    let (worst, mean) = cosine_law_errors(f, (0.1, -0.2), 0.3);
+    assert!(worst < 0.09 && mean < 0.02, "deviation from the cosine law: largest {worst}, mean {mean}");
 }
