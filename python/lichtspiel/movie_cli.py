@@ -648,7 +648,7 @@ DEMO_FULL: dict[str, Any] = {
     "--full",
     is_flag=True,
     help="The seed's size: 14000 stars, 768x768, 3x3 samples, 2500 frames "
-    "(about a minute of CPU per frame: most of a day on two cores).",
+    "(about 3 s a frame on two cores: two hours).",
 )
 @click.option("-o", "--output", default=None, help="Output folder [default: lichtspiel-demo].")
 @click.option("--frames", type=int, default=None, help="Number of frames.")
