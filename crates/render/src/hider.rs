@@ -1434,9 +1434,9 @@ impl<'a> BucketState<'a> {
         // the silhouette's outline, a polygon of 16 sides on screen, over
         // the part of its circle such a polygon covers.
         const M: usize = 16;
-        let [probe, _] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, 2, &sphere.vars)?;
+        let [mut near, mut far] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, 2, &sphere.vars)?;
         let mut ring = [Vec3::ZERO; M];
-        for (r, p) in ring.iter_mut().zip(probe.silhouette(M)) {
+        for (r, p) in ring.iter_mut().zip(near.silhouette(M)) {
             *r = self.camera.raster(m.transform_point3(p));
         }
         let polygon = 0.5 * (0..M).map(|k| ring[k].x * ring[(k + 1) % M].y - ring[(k + 1) % M].x * ring[k].y).sum::<f32>().abs();
@@ -1446,8 +1446,7 @@ impl<'a> BucketState<'a> {
         if side.is_nan() || side * side > (4 * self.settings.grid_size) as f32 {
             return None;
         }
-        let n = side as usize + 1;
-        let [near, far] = SphereCap::pair(sphere.radius, &m.inverse(), perspective, n, &sphere.vars)?;
+        (near.n, far.n) = (side as usize + 1, side as usize + 1);
         // One-sided, the side whose normal faces the eye: the near one,
         // or the far one when the sphere is inside out.
         Some(match (prim.attrs.sides == 1, prim.attrs.inside) {

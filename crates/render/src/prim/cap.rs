@@ -116,11 +116,6 @@ impl SphereCap {
         Some([make(false), make(true)])
     }
 
-    /// Whether this is the far cap.
-    pub fn is_back(&self) -> bool {
-        self.back
-    }
-
     /// `m` points evenly around the silhouette circle, where the caps
     /// meet (object space).
     pub fn silhouette(&self, m: usize) -> impl Iterator<Item = Vec3> + '_ {
