@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,31 @@ def test_cli_renders_a_png(tmp_path: Path) -> None:
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     assert "frame 0: 64x48" in r.stdout
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_rendering_to_files_does_not_import_numpy(tmp_path: Path) -> None:
+    """File displays need no numpy (its import is a tenth of a second): the
+    frame's arrays are made when first asked for, and the CLI imports the
+    movie pipeline only for its own commands."""
+    rib = write(tmp_path)
+    code = (
+        "import sys; from lichtspiel import render; r = render.render_file(sys.argv[1]); "
+        "before = 'numpy' in sys.modules; f = r.frames[0]; "
+        "print(before, f.rgba.shape, float(f.rgba[24, 32, 3]), float(f.rgba[0, 0, 3]), f.z.shape)"
+    )
+    r = subprocess.run([sys.executable, "-c", code, str(rib)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "(48,", "64,", "4)", "1.0", "0.0", "(48,", "64)"]
+    r = subprocess.run(
+        [sys.executable, "-X", "importtime", "-m", "lichtspiel", "render", "-q", str(rib)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    imported = {line.split("|")[-1].strip() for line in r.stderr.splitlines() if "|" in line}
+    assert "lichtspiel.render" in imported
+    assert "numpy" not in imported
+    assert "lichtspiel.movie" not in imported
 
 
 def test_framebuffer_coverage_matches_the_disk(tmp_path: Path) -> None:

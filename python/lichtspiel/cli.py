@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, ClassVar
 
 import click
 
 from lichtspiel import __version__, rib, shaders
 from lichtspiel import render as render_mod
 from lichtspiel.errors import LichtspielError, ShaderError
-from lichtspiel.movie_cli import demo_cmd, movie_cmd
-from lichtspiel.spiegel_cli import scene_cmd
 
 # Progress bars only for files big enough that the wait is noticeable.
 _PROGRESS_MIN_BYTES = 64 << 20
@@ -38,14 +37,36 @@ def _progress(path: str, label: str) -> Iterator[rib.Progress | None]:
         yield update
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _LazyGroup(click.Group):
+    """A group whose heavier commands (the movie pipeline and the Spiegel
+    scenes, which import numpy, astropy and h5py) are imported when named,
+    so that ``lichtspiel render`` starts in a few tens of milliseconds."""
+
+    LAZY: ClassVar[dict[str, tuple[str, str]]] = {
+        "demo": ("lichtspiel.movie_cli", "demo_cmd"),
+        "movie": ("lichtspiel.movie_cli", "movie_cmd"),
+        "scene": ("lichtspiel.spiegel_cli", "scene_cmd"),
+    }
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *self.LAZY})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name in self.LAZY and cmd_name not in self.commands:
+            module, attr = self.LAZY[cmd_name]
+            self.add_command(getattr(importlib.import_module(module), attr), cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+
+@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "-V", "--version", prog_name="lichtspiel")
 def cli() -> None:
     """lichtspiel: RenderMan for scientific visualization.
 
     Turns simulation data (galaxy mergers above all) into film-quality
     images and movies through the RenderMan Interface: a RIB reader and
-    writer, and (soon) a REYES renderer and the movie pipeline.
+    writer, a REYES renderer with its shading language, and the movie
+    pipeline.
     """
 
 
@@ -358,8 +379,3 @@ def main() -> None:
         click.echo(f"lichtspiel: error: {e}", err=True)
         sys.exit(1)
     sys.exit(code if isinstance(code, int) else 0)
-
-
-cli.add_command(movie_cmd)
-cli.add_command(demo_cmd)
-cli.add_command(scene_cmd)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 from lichtspiel import _core
@@ -67,11 +68,29 @@ class Frame:
     number: int
     resolution: tuple[int, int]
     origin: tuple[int, int]
-    rgba: npt.NDArray[np.float32]
-    z: npt.NDArray[np.float32]
     displays: list[dict[str, Any]]
     stats: dict[str, float]
     statistics: int = 0
+    # The window's (height, width) and its pixels as native float32 bytes,
+    # viewed as numpy arrays on first use (so that rendering to files does
+    # not import numpy).
+    shape: tuple[int, int] = (0, 0)
+    rgba_bytes: bytearray = field(default_factory=bytearray, repr=False)
+    z_bytes: bytearray = field(default_factory=bytearray, repr=False)
+
+    @cached_property
+    def rgba(self) -> npt.NDArray[np.float32]:
+        """Premultiplied color and alpha, float32 ``(h, w, 4)``."""
+        import numpy as np
+
+        return np.frombuffer(self.rgba_bytes, dtype=np.float32).reshape(*self.shape, 4)
+
+    @cached_property
+    def z(self) -> npt.NDArray[np.float32]:
+        """Nearest opaque depth, float32 ``(h, w)``."""
+        import numpy as np
+
+        return np.frombuffer(self.z_bytes, dtype=np.float32).reshape(self.shape)
 
 
 @dataclass(frozen=True)
@@ -124,11 +143,12 @@ def render_file(
             number=f["number"],
             resolution=tuple(f["resolution"]),
             origin=tuple(f["origin"]),
-            rgba=f["rgba"],
-            z=f["z"],
             displays=f["displays"],
             stats=f["stats"],
             statistics=f["statistics"],
+            shape=tuple(f["shape"]),
+            rgba_bytes=f["rgba"],
+            z_bytes=f["z"],
         )
         for f in raw
     ]

@@ -14,9 +14,11 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
-import numpy.typing as npt
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
 
 from lichtspiel import _core
 
@@ -94,6 +96,8 @@ def shade(
     >>> round(float(out["Ci"][0, 0]), 3)
     4.0
     """
+    import numpy as np
+
     g = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in globals.items()}
     p = {
         k: (list(map(float, v)) if isinstance(v, Sequence) and not isinstance(v, str) else v)

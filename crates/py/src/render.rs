@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyByteArray, PyDict};
 
 use render::output::write_frame;
 use render::state::{Frame, FrameSink, RenderConfig, Renderer, RiError};
@@ -102,15 +102,27 @@ fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
+/// `v` as a bytearray of native-endian float32 values.
+fn f32_bytes<'py>(py: Python<'py>, v: &[f32]) -> PyResult<Bound<'py, PyByteArray>> {
+    PyByteArray::new_with(py, v.len() * 4, |buf| {
+        for (b, x) in buf.chunks_exact_mut(4).zip(v) {
+            b.copy_from_slice(&x.to_ne_bytes());
+        }
+        Ok(())
+    })
+}
+
 fn frame_to_py<'py>(py: Python<'py>, f: FrameOut) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("number", f.number)?;
     d.set_item("resolution", f.resolution)?;
     d.set_item("origin", f.origin)?;
-    let rgba = PyArray1::from_vec(py, f.rgba).reshape([f.height, f.width, 4])?;
-    let z = PyArray1::from_vec(py, f.z).reshape([f.height, f.width])?;
-    d.set_item("rgba", rgba)?;
-    d.set_item("z", z)?;
+    // The pixels as bytes (native-endian float32), which Python views as
+    // numpy arrays only when asked: rendering to files needs no numpy, whose
+    // import costs a tenth of a second.
+    d.set_item("shape", (f.height, f.width))?;
+    d.set_item("rgba", f32_bytes(py, &f.rgba)?)?;
+    d.set_item("z", f32_bytes(py, &f.z)?)?;
     let outs = pyo3::types::PyList::empty(py);
     for (name, kind, mode, image) in f.outputs {
         let o = PyDict::new(py);
@@ -137,7 +149,8 @@ fn frame_to_py<'py>(py: Python<'py>, f: FrameOut) -> PyResult<Bound<'py, PyDict>
 /// --
 ///
 /// Renders every frame of a RIB file to its displays. Returns (frames,
-/// errors): one dict per frame (pixels as numpy arrays, displays written,
+/// errors): one dict per frame (its window's shape and pixels as float32
+/// bytes, the displays written with a framebuffer's pixels as an array,
 /// statistics) and the error messages of the stream.
 #[pyfunction]
 #[pyo3(signature = (path, threads=0, crop=None, resolution=None, allow_procedurals=false, progress=None))]
