@@ -871,9 +871,6 @@ fn live_tmin(buf: &Scratch, p: usize, ns: usize) -> [f32; 4] {
 /// Visible points per chunk of a bucket's point store.
 const CHUNK: usize = 64;
 
-/// Points of its store a worker keeps from bucket to bucket.
-const STORE_KEPT: usize = 1 << 16;
-
 /// The most depth bins a bucket has.
 const MAX_BINS: usize = 4096;
 
@@ -1743,16 +1740,18 @@ impl<'a> BucketState<'a> {
         if z < self.camera.near || z > self.camera.far {
             return;
         }
-        let base = pixel * self.samples.ns + group * 64;
+        let ns = self.samples.ns;
+        let base = pixel * ns + group * 64;
         if z >= self.buf.pixel_min_z[pixel] {
-            let mut m = mask;
-            while m != 0 {
-                let b = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if z >= self.buf.opaque_z[base + b] {
-                    mask &= !(1u64 << b);
-                }
+            // Behind an opaque depth at some sample: at all of them, or
+            // keep those it is in front of (every sample compared, without
+            // branches).
+            if z >= self.buf.pixel_max_z[pixel] {
+                return;
             }
+            let zs = &self.buf.opaque_z[base..base + (ns - group * 64).min(64)];
+            let keep = zs.iter().enumerate().fold(0u64, |k, (b, &oz)| k | (u64::from(z < oz) << b));
+            mask &= keep;
             if mask == 0 {
                 return;
             }
@@ -2742,10 +2741,11 @@ fn render_bucket<'s>(
     st.end_runs();
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
-    // Every bin is empty now; the store serves the next bucket (less what a
-    // dense bucket grew beyond the usual).
-    st.buf.store.truncate(STORE_KEPT);
-    st.buf.store.shrink_to(STORE_KEPT);
+    // Every bin is empty now; the store serves the next bucket whole. (Cut
+    // back, it grew again in every dense bucket: copies as it doubled, and
+    // fresh pages for the kernel to fault in and clear, 2-5% of the seed
+    // frame's time. The heaviest buckets come first, so its size is the
+    // peak either way.)
     st.buf.free.clear();
     st.buf.free.extend(0..(st.buf.store.len() / CHUNK) as u32);
     let mut buf = st.buf;
