@@ -19,6 +19,7 @@
 //! whose shaders read none of u, v, s, t, du, dv, dPdu, dPdv
 //! ([`sl::Compiled::parametric`]); see the hider.
 
+use crate::grid::V3s;
 use crate::math::{Bound3, Mat4, Vec3};
 use crate::prim::{Piece, Surface, SurfacePoint, SurfaceVar};
 
@@ -56,23 +57,27 @@ fn sin_cos_quarter(x: f32) -> (f32, f32) {
     (s, c)
 }
 
-/// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk.
-#[inline]
+/// The concentric map of `(sx, sy)` in `[-1, 1]^2` onto the unit disk,
+/// written without branches (selects), so that loops over a lattice row
+/// run in vector code.
+#[inline(always)]
 fn concentric(sx: f32, sy: f32) -> (f32, f32) {
     use std::f32::consts::FRAC_PI_4;
-    if sx.abs() >= sy.abs() {
-        if sx == 0.0 {
-            return (0.0, 0.0);
-        }
-        // Angle pi/4 sy/sx from the x axis, radius sx.
-        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (sy / sx));
+    // Angle pi/4 sy/sx from the x axis at radius sx, or pi/2 - pi/4 sx/sy
+    // at radius sy; (0, 0) at the middle.
+    let major = sx.abs() >= sy.abs();
+    let (num, den) = if major { (sy, sx) } else { (sx, sy) };
+    let ratio = if den == 0.0 { 0.0 } else { num / den };
+    let (s, c) = sin_cos_quarter(FRAC_PI_4 * ratio);
+    if major {
         (sx * c, sx * s)
     } else {
-        // Angle pi/2 - psi, psi = pi/4 sx/sy, radius sy.
-        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (sx / sy));
         (sy * s, sy * c)
     }
 }
+
+/// A lattice's positions and tangents (see [`Surface::eval_lattice_planes`]).
+type Planes = (V3s, V3s, V3s, V3s);
 
 impl SphereCap {
     /// The near and far caps of `radius` (positive) seen from the eye that
@@ -127,10 +132,9 @@ impl SphereCap {
         })
     }
 
-    /// Position, and with `tangents` the tangents of [`Surface::eval`], at
-    /// `(u, v)`.
-    #[inline]
-    fn at(&self, u: f32, v: f32, tangents: bool) -> SurfacePoint {
+    /// Position at `(u, v)` (see the module's documentation).
+    #[inline(always)]
+    fn position(&self, u: f32, v: f32) -> [f32; 3] {
         // The far cap swaps its parameters: a reflection, which turns its
         // normal outwards too, and its edge vertices are the near cap's.
         let (p, q) = if self.back { (v, u) } else { (u, v) };
@@ -138,7 +142,7 @@ impl SphereCap {
         let r = self.radius;
         let rho2 = (x * x + y * y).min(1.0);
         // On the square's edge the point is on the silhouette exactly.
-        let edge = p == 0.0 || p == 1.0 || q == 0.0 || q == 1.0;
+        let edge = (p == 0.0) | (p == 1.0) | (q == 0.0) | (q == 1.0);
         let h = if edge { 0.0 } else { (1.0 - rho2).sqrt() };
         let sigma = if self.back { -1.0 } else { 1.0 };
         // p = a * axis + b * (x e1 + y e2): along the eye's ray through
@@ -151,17 +155,87 @@ impl SphereCap {
         } else {
             (-sigma * r * h, r)
         };
-        let w = self.e1 * x + self.e2 * y;
-        let pos = self.axis * a + w * b;
-        if !tangents {
-            return SurfacePoint { p: pos, ..Default::default() };
-        }
-        // Tangents whose cross product is the outward unit normal exactly
-        // (see `Surface for SphereCap`).
-        let n = pos / r;
-        let t = n.any_orthonormal_vector();
-        SurfacePoint { p: pos, dpdu: t, dpdv: n.cross(t) }
+        let (e1, e2, ax) = (self.e1, self.e2, self.axis);
+        let w = [e1.x * x + e2.x * y, e1.y * x + e2.y * y, e1.z * x + e2.z * y];
+        [ax.x * a + w[0] * b, ax.y * a + w[1] * b, ax.z * a + w[2] * b]
     }
+
+    /// Two tangents at `pos` whose cross product is the outward unit
+    /// normal (see `Surface for SphereCap`), and that cross product (what
+    /// glam's `any_orthonormal_vector` and `cross` give, written out).
+    #[inline(always)]
+    fn tangents(&self, pos: [f32; 3]) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        let r = self.radius;
+        let n = [pos[0] / r, pos[1] / r, pos[2] / r];
+        let sign = n[2].signum();
+        let a = -1.0 / (sign + n[2]);
+        let b = n[0] * n[1] * a;
+        let t = [b, sign + n[1] * n[1] * a, -n[1]];
+        let cross = |p: [f32; 3], q: [f32; 3]| [p[1] * q[2] - q[1] * p[2], p[2] * q[0] - q[2] * p[0], p[0] * q[1] - q[0] * p[1]];
+        let t2 = cross(n, t);
+        (t, t2, cross(t, t2))
+    }
+
+    /// Position, and with `tangents` the tangents of [`Surface::eval`], at
+    /// `(u, v)`.
+    #[inline]
+    fn at(&self, u: f32, v: f32, tangents: bool) -> SurfacePoint {
+        let p = self.position(u, v);
+        if !tangents {
+            return SurfacePoint { p: Vec3::from_array(p), ..Default::default() };
+        }
+        let (t, t2, _) = self.tangents(p);
+        SurfacePoint { p: Vec3::from_array(p), dpdu: Vec3::from_array(t), dpdv: Vec3::from_array(t2) }
+    }
+
+    /// The lattice `us` x `vs` (row after row) as planes: positions, and
+    /// with `tangents` the two tangents and their cross product. Loops
+    /// over plain arrays, in vector code; the same values as [`Self::at`].
+    fn lattice_planes(&self, us: &[f32], vs: &[f32], tangents: bool) -> Planes {
+        lattice_planes_mv(self, us, vs, tangents)
+    }
+
+    #[inline(always)]
+    fn lattice_planes_body(&self, us: &[f32], vs: &[f32], tangents: bool) -> Planes {
+        // The lattice in runs of up to 64 points across its rows (which are
+        // short for vectors): their parameters first, then one loop.
+        const RUN: usize = 64;
+        let n = us.len() * vs.len();
+        let mut p = V3s::zeros(n);
+        let (mut uu, mut vv) = ([0.0f32; RUN], [0.0f32; RUN]);
+        let mut params = vs.iter().flat_map(|&v| us.iter().map(move |&u| (u, v)));
+        for start in (0..n).step_by(RUN) {
+            let m = RUN.min(n - start);
+            for (k, (u, v)) in (0..m).zip(params.by_ref()) {
+                (uu[k], vv[k]) = (u, v);
+            }
+            let (x, y, z) = (&mut p.x[start..start + m], &mut p.y[start..start + m], &mut p.z[start..start + m]);
+            for k in 0..m {
+                [x[k], y[k], z[k]] = self.position(uu[k], vv[k]);
+            }
+        }
+        if !tangents {
+            return (p, V3s::default(), V3s::default(), V3s::default());
+        }
+        let mut t = V3s::zeros(n);
+        let mut t2 = V3s::zeros(n);
+        let mut ng = V3s::zeros(n);
+        for k in 0..n {
+            let (a, b, c) = self.tangents([p.x[k], p.y[k], p.z[k]]);
+            [t.x[k], t.y[k], t.z[k]] = a;
+            [t2.x[k], t2.y[k], t2.z[k]] = b;
+            [ng.x[k], ng.y[k], ng.z[k]] = c;
+        }
+        (p, t, t2, ng)
+    }
+}
+
+// Compiled twice, for the x86-64 baseline and with AVX2 and FMA (as the
+// hider's loops are): eight points to a vector. The same values bit for bit:
+// Rust fuses no multiply and add by itself.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn lattice_planes_mv(cap: &SphereCap, us: &[f32], vs: &[f32], tangents: bool) -> Planes {
+    cap.lattice_planes_body(us, vs, tangents)
 }
 
 /// The box of the cap of the sphere of radius `r` about the origin cut by
@@ -215,11 +289,13 @@ impl Surface for SphereCap {
     }
 
     fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
+        let (p, ..) = self.lattice_planes(us, vs, false);
         out.clear();
-        out.reserve(us.len() * vs.len());
-        for &v in vs {
-            out.extend(us.iter().map(|&u| self.at(u, v, false).p));
-        }
+        out.extend((0..p.x.len()).map(|k| Vec3::new(p.x[k], p.y[k], p.z[k])));
+    }
+
+    fn eval_lattice_planes(&self, us: &[f32], vs: &[f32]) -> Option<Planes> {
+        Some(self.lattice_planes(us, vs, true))
     }
 
     fn vars(&self) -> &[SurfaceVar] {

@@ -73,16 +73,19 @@ pub fn dice_window(
     let n = nu * nv;
     let us: Vec<f32> = (i0..i1).map(|i| lattice_uv(piece, full_nu, full_nv, i, 0).0).collect();
     let vs: Vec<f32> = (j0..j1).map(|j| lattice_uv(piece, full_nu, full_nv, 0, j).1).collect();
-    let mut points = Vec::with_capacity(n);
-    surface.eval_lattice(&us, &vs, &mut points);
+    let (p, dpdu, dpdv, ng) = surface.eval_lattice_planes(&us, &vs).unwrap_or_else(|| {
+        let mut points = Vec::with_capacity(n);
+        surface.eval_lattice(&us, &vs, &mut points);
+        // Each array is written once, at its size (no zeros first).
+        (planes(&points, |sp| sp.p), planes(&points, |sp| sp.dpdu), planes(&points, |sp| sp.dpdv), planes(&points, |sp| sp.dpdu.cross(sp.dpdv)))
+    });
     let mut g = Grid {
         nu,
         nv,
-        // Each array is written once, at its size (no zeros first).
-        p: planes(&points, |sp| sp.p),
-        dpdu: planes(&points, |sp| sp.dpdu),
-        dpdv: planes(&points, |sp| sp.dpdv),
-        ng: planes(&points, |sp| sp.dpdu.cross(sp.dpdv)),
+        p,
+        dpdu,
+        dpdv,
+        ng,
         u: vec![0.0; n],
         v: vec![0.0; n],
         du: (piece.u1 - piece.u0) / (full_nu - 1) as f32,

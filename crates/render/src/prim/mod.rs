@@ -21,6 +21,7 @@ pub mod vars;
 use std::sync::Arc;
 
 use crate::math::{Bound3, Mat4, Vec3};
+use crate::grid::V3s;
 
 pub use dice::dice;
 pub use vars::{ClassCounts, PrimVar, SurfaceVar, VarInterp};
@@ -153,6 +154,14 @@ pub trait Surface {
     fn eval_lattice(&self, us: &[f32], vs: &[f32], out: &mut Vec<SurfacePoint>) {
         out.clear();
         out.extend(vs.iter().flat_map(|&v| us.iter().map(move |&u| (u, v))).map(|(u, v)| self.eval(u, v)));
+    }
+
+    /// [`Surface::eval_lattice`]'s positions, dP/du, dP/dv and their cross
+    /// product (Ng) as planes, for families that evaluate them faster so
+    /// (array by array, in vector code); `None` for the others. The same
+    /// values.
+    fn eval_lattice_planes(&self, _us: &[f32], _vs: &[f32]) -> Option<(V3s, V3s, V3s, V3s)> {
+        None
     }
 
     /// The positions of [`Surface::eval_lattice`]'s points (the same
