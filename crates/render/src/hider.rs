@@ -2800,20 +2800,27 @@ fn render_bucket<'s>(
                     for dy in 0..ky {
                         let py = qy + dy as i64 - my;
                         let fy = wy[i * ky + dy];
-                        if py < ty0 || py >= ty1 || fy == 0.0 {
+                        if py < ty0 || py >= ty1 {
                             continue;
                         }
                         for dx in 0..kx {
                             let px = qx + dx as i64 - mx;
                             let w = wx[i * kx + dx] * fy;
-                            if px < tx0 || px >= tx1 || w == 0.0 {
+                            if px < tx0 || px >= tx1 {
                                 continue;
                             }
+                            // A zero weight adds +0 instead of its product
+                            // (selected, not branched on: whether a jittered
+                            // sample reaches a pixel is a coin toss for the
+                            // branch predictor). A sum starts at +0 and so
+                            // never is -0, and x + 0 is x: the same bits,
+                            // and no 0 * inf.
                             let acc = &mut sums[(py - ty0) as usize * tw + (px - tx0) as usize];
-                            acc[0] += w * v.c[0];
-                            acc[1] += w * v.c[1];
-                            acc[2] += w * v.c[2];
-                            acc[3] += w * v.a;
+                            let add = |x: f32| if w == 0.0 { 0.0 } else { w * x };
+                            acc[0] += add(v.c[0]);
+                            acc[1] += add(v.c[1]);
+                            acc[2] += add(v.c[2]);
+                            acc[3] += add(v.a);
                             acc[4] += w;
                         }
                     }
