@@ -79,6 +79,15 @@ impl FilterTable {
         self.constant || self.rows.is_some()
     }
 
+    /// The factors of a separable filter; `None` for the others.
+    pub fn factors(&self) -> Option<Factors<'_>> {
+        match &self.rows {
+            _ if self.constant => Some(Factors { hx: self.hx, hy: self.hy, row: &[], col: &[] }),
+            Some((row, col)) => Some(Factors { hx: self.hx, hy: self.hy, row: &row[..self.nx], col: &col[..self.ny] }),
+            None => None,
+        }
+    }
+
     /// The x factor of a separable filter (0 outside the support); with
     /// [`FilterTable::y_factor`], `weight(dx, dy)` is exactly their product.
     #[inline]
@@ -100,12 +109,57 @@ impl FilterTable {
             _ if self.constant => 1.0,
             Some(rc) => {
                 let f = (d + h) / (2.0 * h) * (n - 1) as f32;
-                let i = (f as usize).min(n - 2);
+                // (0 <= f <= n - 1 here: through i32 the conversion is one
+                // instruction, the same value.)
+                let i = (f as i32 as usize).min(n - 2);
                 lerp_at(if axis == 0 { &rc.0 } else { &rc.1 }, i, f - i as f32)
             }
             // Not separable: callers ask only when `is_separable`.
             None => 0.0,
         }
+    }
+}
+
+/// A separable filter's factors ([`FilterTable::factors`]): the same values
+/// as [`FilterTable::x_factor`] and [`FilterTable::y_factor`], with the
+/// table found once rather than per call (a bucket asks for six per sample).
+#[derive(Clone, Copy, Debug)]
+pub struct Factors<'a> {
+    hx: f32,
+    hy: f32,
+    /// The tabulated row and column; empty for a box filter (1 within the
+    /// support).
+    row: &'a [f32],
+    col: &'a [f32],
+}
+
+impl Factors<'_> {
+    #[inline(always)]
+    fn factor(d: f32, h: f32, v: &[f32]) -> f32 {
+        if d.abs() > h {
+            return 0.0;
+        }
+        if v.len() < 2 {
+            return 1.0;
+        }
+        let n = v.len();
+        let f = (d + h) / (2.0 * h) * (n - 1) as f32;
+        // (0 <= f <= n - 1 here: through i32 the conversion is one
+        // instruction, the same value.)
+        let i = (f as i32 as usize).min(n - 2);
+        lerp_at(v, i, f - i as f32)
+    }
+
+    /// [`FilterTable::x_factor`].
+    #[inline(always)]
+    pub fn x(&self, dx: f32) -> f32 {
+        Self::factor(dx, self.hx, self.row)
+    }
+
+    /// [`FilterTable::y_factor`].
+    #[inline(always)]
+    pub fn y(&self, dy: f32) -> f32 {
+        Self::factor(dy, self.hy, self.col)
     }
 }
 

@@ -643,7 +643,7 @@ struct Scratch {
     values: Vec<SampleValue>,
     wx: Vec<f32>,
     wy: Vec<f32>,
-    filter_sums: Vec<[f32; 5]>,
+    filter_sums: Vec<[f32; 8]>,
 }
 
 impl Scratch {
@@ -731,8 +731,8 @@ impl Last {
     /// is the overlap of neighbouring micropolygons (two grids' along the
     /// edge they share, or two that both hold a pixel's centre).
     #[inline(always)]
-    fn repeated_by(&self, h: &Hit, eps: f32) -> bool {
-        h.prim == self.prim && h.front == self.front && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), eps)
+    fn repeated_by(&self, h: &Hit) -> bool {
+        h.prim == self.prim && h.front == self.front && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), meet_eps(h.zhi))
     }
 }
 
@@ -1200,14 +1200,13 @@ impl<'a> BucketState<'a> {
                 let colour = [h.c[0], h.c[1], h.c[2], 0.0];
                 let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
                 let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
-                let eps = meet_eps(h.zhi);
                 if runs {
                     let seg = &mut buf.segs[p];
                     if h.mask == full && (seg.active || seg.uniform) {
                         // The point covers the pixel, and every live sample
                         // last took the same point: the duplicate test is
                         // the pixel's, and the point joins the run.
-                        if seg.last.repeated_by(&h, eps) {
+                        if seg.last.repeated_by(&h) {
                             continue;
                         }
                         if !seg.active {
@@ -1239,7 +1238,7 @@ impl<'a> BucketState<'a> {
                     let s = base + bit;
                     let acc = &mut buf.acc[s];
                     // The overlap of neighbouring micropolygons counts once.
-                    if acc.last.repeated_by(&h, eps) {
+                    if acc.last.repeated_by(&h) {
                         all_took = false;
                         continue;
                     }
@@ -2761,7 +2760,7 @@ fn render_bucket<'s>(
     let (hx, hy) = (settings.filter_xwidth * 0.5, settings.filter_ywidth * 0.5);
     let filter = settings.filter;
     let tile = ((px0, px1, py0, py1), (mx, my));
-    if filter.is_separable() {
+    if let Some(factors) = filter.factors() {
         // Each sample's x and y factors for the 2 mx + 1 columns and
         // 2 my + 1 rows of pixels it can reach, found once: a pixel's weights
         // are then products, the same as `weight` gives, bit for bit.
@@ -2775,10 +2774,10 @@ fn render_bucket<'s>(
                 for i in i0..i0 + ns {
                     let (x, y) = s.at(i);
                     for d in 0..kx {
-                        wx[i * kx + d] = filter.x_factor(x - ((qx + d as i64 - mx) as f32 + 0.5));
+                        wx[i * kx + d] = factors.x(x - ((qx + d as i64 - mx) as f32 + 0.5));
                     }
                     for d in 0..ky {
-                        wy[i * ky + d] = filter.y_factor(y - ((qy + d as i64 - my) as f32 + 0.5));
+                        wy[i * ky + d] = factors.y(y - ((qy + d as i64 - my) as f32 + 0.5));
                     }
                 }
             }
@@ -2791,37 +2790,36 @@ fn render_bucket<'s>(
         // reaches 4 of the 9 pixels around a sample).
         let (tw, th) = (px1 - px0, py1 - py0);
         let mut sums = std::mem::take(&mut buf.filter_sums);
-        refill(&mut sums, tw * th, [0.0f32; 5]);
+        refill(&mut sums, tw * th, [0.0f32; 8]);
         let (tx0, tx1, ty0, ty1) = (px0 as i64, px1 as i64, py0 as i64, py1 as i64);
+        // The rows and columns of pixels around a source pixel that lie in
+        // the tile.
+        let within = |q: i64, m: i64, k: usize, lo: i64, hi: i64| (lo - (q - m)).clamp(0, k as i64) as usize..(hi - (q - m)).clamp(0, k as i64) as usize;
         for qy in s.y0..s.y0 + s.h as i64 {
+            let dys = within(qy, my, ky, ty0, ty1);
             for qx in s.x0..s.x0 + s.w as i64 {
+                let dxs = within(qx, mx, kx, tx0, tx1);
                 let i0 = s.index(qx, qy, 0);
                 for (i, v) in (i0..).zip(&values[i0..i0 + ns]) {
-                    for dy in 0..ky {
+                    let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
+                    for dy in dys.clone() {
                         let py = qy + dy as i64 - my;
                         let fy = wy[i * ky + dy];
-                        if py < ty0 || py >= ty1 {
-                            continue;
-                        }
-                        for dx in 0..kx {
+                        for dx in dxs.clone() {
                             let px = qx + dx as i64 - mx;
                             let w = wx[i * kx + dx] * fy;
-                            if px < tx0 || px >= tx1 {
-                                continue;
-                            }
                             // A zero weight adds +0 instead of its product
                             // (selected, not branched on: whether a jittered
                             // sample reaches a pixel is a coin toss for the
                             // branch predictor). A sum starts at +0 and so
                             // never is -0, and x + 0 is x: the same bits,
                             // and no 0 * inf.
+                            // One vector: colour, alpha and the weight
+                            // itself (times 1) in eight lanes.
                             let acc = &mut sums[(py - ty0) as usize * tw + (px - tx0) as usize];
-                            let add = |x: f32| if w == 0.0 { 0.0 } else { w * x };
-                            acc[0] += add(v.c[0]);
-                            acc[1] += add(v.c[1]);
-                            acc[2] += add(v.c[2]);
-                            acc[3] += add(v.a);
-                            acc[4] += w;
+                            for k in 0..8 {
+                                acc[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
+                            }
                         }
                     }
                 }
