@@ -385,10 +385,69 @@ mod floor_tests {
     }
 }
 
+/// The stratified, jittered position of sample `s` of pixel (px, py) at
+/// `xs` x `ys` samples a pixel: a function of the pixel and sample alone, so
+/// that every bucket (and every thread count) places a pixel's samples
+/// identically. (The definition; [`Samples::new`] computes the same, pixel
+/// by pixel.)
+#[cfg(test)]
+fn jittered(px: i64, py: i64, s: usize, xs: usize, ys: usize) -> (f32, f32) {
+    let (sx, sy) = (s % xs, s / xs);
+    let jx = hash01(px as u32, py as u32, s as u32, 0);
+    let jy = hash01(px as u32, py as u32, s as u32, 1);
+    (px as f32 + (sx as f32 + jx) / xs as f32, py as f32 + (sy as f32 + jy) / ys as f32)
+}
+
+#[cfg(test)]
+mod sample_tests {
+    use super::Samples;
+
+    #[test]
+    fn samples_are_placed_by_their_definition() {
+        for (xs, ys) in [(1, 1), (3, 3), (4, 2), (5, 7)] {
+            let s = Samples::new(-3, 5, 7, 4, xs, ys);
+            for py in 5..9 {
+                for px in -3..4 {
+                    for k in 0..xs * ys {
+                        let (x, y) = s.position(px, py, k);
+                        assert_eq!((x.to_bits(), y.to_bits()), {
+                            let (a, b) = super::jittered(px, py, k, xs, ys);
+                            (a.to_bits(), b.to_bits())
+                        });
+                        let (fx, fy) = (x - px as f32, y - py as f32);
+                        assert!((0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fy), "({x}, {y}) outside pixel ({px}, {py})");
+                        if xs * ys <= super::LANES {
+                            let l = s.pixel(px, py) * super::LANES + k;
+                            assert_eq!((s.lane_x[l], s.lane_y[l]), (fx, fy));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Deterministic jitter in [0, 1) from integer coordinates.
 #[inline]
+#[cfg(test)]
 fn hash01(x: u32, y: u32, s: u32, axis: u32) -> f32 {
-    let mut h = x.wrapping_mul(0x8da6_b343) ^ y.wrapping_mul(0xd816_3841) ^ s.wrapping_mul(0xcb1a_b31f) ^ axis.wrapping_mul(0x9e37_79b9);
+    hash_finish(hash_base(x, y) ^ s.wrapping_mul(HASH_S) ^ axis.wrapping_mul(HASH_AXIS))
+}
+
+/// The multipliers of [`hash01`]'s sample index and axis (axis 1 is the
+/// constant itself).
+const HASH_S: u32 = 0xcb1a_b31f;
+const HASH_AXIS: u32 = 0x9e37_79b9;
+
+/// The pixel's part of [`hash01`]'s input.
+#[inline(always)]
+fn hash_base(x: u32, y: u32) -> u32 {
+    x.wrapping_mul(0x8da6_b343) ^ y.wrapping_mul(0xd816_3841)
+}
+
+/// [`hash01`]'s mixing of its combined input.
+#[inline(always)]
+fn hash_finish(mut h: u32) -> f32 {
     h ^= h >> 16;
     h = h.wrapping_mul(0x7feb_352d);
     h ^= h >> 15;
@@ -406,8 +465,6 @@ struct Samples {
     w: usize,
     h: usize,
     ns: usize,
-    xs: usize,
-    ys: usize,
     /// Raster x and y of every sample of the region, by sample index (two
     /// planes, for the micropolygon fast path's loop over a pixel's samples).
     pos_x: Vec<f32>,
@@ -431,27 +488,35 @@ impl Samples {
             w,
             h,
             ns,
-            xs,
-            ys,
             pos_x: Vec::new(),
             pos_y: Vec::new(),
             lane_x: Vec::new(),
             lane_y: Vec::new(),
         };
-        let (mut pos_x, mut pos_y) = (Vec::with_capacity(w * h * ns), Vec::with_capacity(w * h * ns));
+        let n = w * h * ns;
+        let (mut pos_x, mut pos_y) = (vec![0.0f32; n], vec![0.0f32; n]);
         let lanes = if ns <= LANES { w * h * LANES } else { 0 };
         let (mut lane_x, mut lane_y) = (vec![0.0; lanes], vec![0.0; lanes]);
+        // [`Samples::jittered`] pixel by pixel, over its samples in one loop
+        // of plain arithmetic (vector code): the same values.
+        let strata: Vec<(f32, f32, u32)> = (0..ns).map(|k| ((k % xs) as f32, (k / xs) as f32, (k as u32).wrapping_mul(HASH_S))).collect();
+        let (fx, fy) = (xs as f32, ys as f32);
         for py in y0..y0 + h as i64 {
             for px in x0..x0 + w as i64 {
-                for k in 0..ns {
-                    let (x, y) = s.jittered(px, py, k);
-                    if lanes > 0 {
-                        let i = s.pixel(px, py) * LANES + k;
-                        lane_x[i] = x - px as f32;
-                        lane_y[i] = y - py as f32;
+                let i0 = s.pixel(px, py) * ns;
+                let (xs_, ys_) = (&mut pos_x[i0..i0 + ns], &mut pos_y[i0..i0 + ns]);
+                let base = hash_base(px as u32, py as u32);
+                let (pxf, pyf) = (px as f32, py as f32);
+                for (k, &(sx, sy, hs)) in strata.iter().enumerate().take(ns) {
+                    xs_[k] = pxf + (sx + hash_finish(base ^ hs)) / fx;
+                    ys_[k] = pyf + (sy + hash_finish(base ^ hs ^ HASH_AXIS)) / fy;
+                }
+                if lanes > 0 {
+                    let l0 = s.pixel(px, py) * LANES;
+                    for k in 0..ns {
+                        lane_x[l0 + k] = xs_[k] - pxf;
+                        lane_y[l0 + k] = ys_[k] - pyf;
                     }
-                    pos_x.push(x);
-                    pos_y.push(y);
                 }
             }
         }
@@ -469,19 +534,6 @@ impl Samples {
     #[inline]
     fn at(&self, i: usize) -> (f32, f32) {
         (self.pos_x[i], self.pos_y[i])
-    }
-
-    /// The stratified, jittered position of sample `s` of pixel (px, py):
-    /// a function of the pixel and sample alone, so that every bucket (and
-    /// every thread count) places a pixel's samples identically.
-    fn jittered(&self, px: i64, py: i64, s: usize) -> (f32, f32) {
-        let (sx, sy) = (s % self.xs, s / self.xs);
-        let jx = hash01(px as u32, py as u32, s as u32, 0);
-        let jy = hash01(px as u32, py as u32, s as u32, 1);
-        (
-            px as f32 + (sx as f32 + jx) / self.xs as f32,
-            py as f32 + (sy as f32 + jy) / self.ys as f32,
-        )
     }
 
     /// Index of pixel (px, py) of the region.
