@@ -2813,33 +2813,15 @@ fn render_bucket<'s>(
     let filter = settings.filter;
     let tile = ((px0, px1, py0, py1), (mx, my));
     if let Some(factors) = filter.factors() {
-        // Each sample's x and y factors for the 2 mx + 1 columns and
-        // 2 my + 1 rows of pixels it can reach, found once: a pixel's weights
-        // are then products, the same as `weight` gives, bit for bit.
+        // Each sample, source pixel by source pixel in order, into the
+        // pixels of the tile its x and y factors reach (the 2 m + 1 columns
+        // and rows around it): a pixel's weights are products, the same as
+        // `weight` gives, and every pixel sums its samples in `filter_tile`'s
+        // order, with the same products: the same values bit for bit.
         let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
-        let (mut wx, mut wy) = (std::mem::take(&mut buf.wx), std::mem::take(&mut buf.wy));
-        refill(&mut wx, values.len() * kx, 0.0f32);
-        refill(&mut wy, values.len() * ky, 0.0f32);
-        for qy in s.y0..s.y0 + s.h as i64 {
-            for qx in s.x0..s.x0 + s.w as i64 {
-                let i0 = s.index(qx, qy, 0);
-                for i in i0..i0 + ns {
-                    let (x, y) = s.at(i);
-                    for d in 0..kx {
-                        wx[i * kx + d] = factors.x(x - ((qx + d as i64 - mx) as f32 + 0.5));
-                    }
-                    for d in 0..ky {
-                        wy[i * ky + d] = factors.y(y - ((qy + d as i64 - my) as f32 + 0.5));
-                    }
-                }
-            }
-        }
-        // Each sample into the pixels its factors reach (a weight of zero
-        // adds nothing, as in `filter_tile`). Taken source pixel by source
-        // pixel in order, every pixel sums its samples in `filter_tile`'s
-        // order, with the same products: the same values bit for bit, at
-        // the cost of the weights that are not zero (a Gaussian of width 2
-        // reaches 4 of the 9 pixels around a sample).
+        let (mut fxs, mut fys) = (std::mem::take(&mut buf.wx), std::mem::take(&mut buf.wy));
+        refill(&mut fxs, kx, 0.0f32);
+        refill(&mut fys, ky, 0.0f32);
         let (tw, th) = (px1 - px0, py1 - py0);
         let mut sums = std::mem::take(&mut buf.filter_sums);
         refill(&mut sums, tw * th, [0.0f32; 8]);
@@ -2851,24 +2833,32 @@ fn render_bucket<'s>(
             let dys = within(qy, my, ky, ty0, ty1);
             for qx in s.x0..s.x0 + s.w as i64 {
                 let dxs = within(qx, mx, kx, tx0, tx1);
+                if dxs.is_empty() || dys.is_empty() {
+                    continue;
+                }
+                let first = (qx + dxs.start as i64 - mx - tx0) as usize;
                 let i0 = s.index(qx, qy, 0);
                 for (i, v) in (i0..).zip(&values[i0..i0 + ns]) {
+                    let (x, y) = s.at(i);
+                    for (d, f) in fxs.iter_mut().enumerate() {
+                        *f = factors.x(x - ((qx + d as i64 - mx) as f32 + 0.5));
+                    }
+                    for (d, f) in fys.iter_mut().enumerate() {
+                        *f = factors.y(y - ((qy + d as i64 - my) as f32 + 0.5));
+                    }
+                    // One vector: colour, alpha and the weight itself
+                    // (times 1) in eight lanes.
                     let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
-                    for dy in dys.clone() {
-                        let py = qy + dy as i64 - my;
-                        let fy = wy[i * ky + dy];
-                        for dx in dxs.clone() {
-                            let px = qx + dx as i64 - mx;
-                            let w = wx[i * kx + dx] * fy;
+                    for (dy, &fy) in fys.iter().enumerate().take(dys.end).skip(dys.start) {
+                        let row = (qy + dy as i64 - my - ty0) as usize * tw + first;
+                        for (acc, &fx) in sums[row..row + dxs.len()].iter_mut().zip(&fxs[dxs.clone()]) {
+                            let w = fx * fy;
                             // A zero weight adds +0 instead of its product
                             // (selected, not branched on: whether a jittered
                             // sample reaches a pixel is a coin toss for the
                             // branch predictor). A sum starts at +0 and so
                             // never is -0, and x + 0 is x: the same bits,
                             // and no 0 * inf.
-                            // One vector: colour, alpha and the weight
-                            // itself (times 1) in eight lanes.
-                            let acc = &mut sums[(py - ty0) as usize * tw + (px - tx0) as usize];
                             for k in 0..8 {
                                 acc[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
                             }
@@ -2889,7 +2879,7 @@ fn render_bucket<'s>(
                 zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
             }
         }
-        (buf.wx, buf.wy, buf.filter_sums) = (wx, wy, sums);
+        (buf.wx, buf.wy, buf.filter_sums) = (fxs, fys, sums);
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
