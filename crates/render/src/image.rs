@@ -22,6 +22,7 @@
 //!   A display that stores straight alpha (PNG) asks
 //!   [`Imaging::process`] to divide colour by alpha first.
 
+use rayon::prelude::*;
 use std::fmt;
 
 /// A floating-point image: `channels` interleaved values per pixel, rows
@@ -479,22 +480,28 @@ impl Imaging {
         let alpha = mode.alpha_index().filter(|_| unpremultiply && mode.color);
         let mut out = image.clone();
         let n = out.channels.max(1);
-        for (i, px) in out.data.chunks_exact_mut(n).enumerate() {
-            let x = self.origin.0.wrapping_add((i % image.width) as u32);
-            let y = self.origin.1.wrapping_add((i / image.width) as u32);
-            let a = alpha.map(|ai| px[ai]);
-            for (c, v) in px.iter_mut().enumerate() {
-                if kinds[c] == ChannelKind::Color {
-                    if let Some(a) = a.filter(|&a| a != 0.0) {
-                        *v /= a;
+        // Row by row on every core (a pixel's values depend only on it and
+        // its position): it runs after the frame, when nothing else does.
+        let width = image.width.max(1);
+        out.data.par_chunks_mut(n * width).enumerate().for_each(|(row, line)| {
+            for (col, px) in line.chunks_exact_mut(n).enumerate() {
+                let i = row * width + col;
+                let x = self.origin.0.wrapping_add((i % image.width) as u32);
+                let y = self.origin.1.wrapping_add((i / image.width) as u32);
+                let a = alpha.map(|ai| px[ai]);
+                for (c, v) in px.iter_mut().enumerate() {
+                    if kinds[c] == ChannelKind::Color {
+                        if let Some(a) = a.filter(|&a| a != 0.0) {
+                            *v /= a;
+                        }
+                        *v = self.exposure.apply(*v);
                     }
-                    *v = self.exposure.apply(*v);
-                }
-                if !quant[c].is_float() {
-                    *v = quant[c].quantize(*v, x, y, c as u32) as f32;
+                    if !quant[c].is_float() {
+                        *v = quant[c].quantize(*v, x, y, c as u32) as f32;
+                    }
                 }
             }
-        }
+        });
         let samples = quant.iter().map(|&q| if q.is_float() { Sample::Float } else { Sample::Levels(q) }).collect();
         Ok(Processed { image: out, samples })
     }
