@@ -88,41 +88,25 @@ impl FilterTable {
         }
     }
 
-    /// The x factor of a separable filter (0 outside the support); with
-    /// [`FilterTable::y_factor`], `weight(dx, dy)` is exactly their product.
+    /// The x factor of a separable filter (0 outside the support, and for
+    /// a filter that is not separable); with [`FilterTable::y_factor`],
+    /// `weight(dx, dy)` is exactly their product.
     #[inline]
     pub fn x_factor(&self, dx: f32) -> f32 {
-        self.factor(dx, self.hx, self.nx, 0)
+        self.factors().map_or(0.0, |f| f.x(dx))
     }
 
     /// The y factor of a separable filter (0 outside the support).
     #[inline]
     pub fn y_factor(&self, dy: f32) -> f32 {
-        self.factor(dy, self.hy, self.ny, 1)
-    }
-
-    fn factor(&self, d: f32, h: f32, n: usize, axis: usize) -> f32 {
-        if d.abs() > h {
-            return 0.0;
-        }
-        match &self.rows {
-            _ if self.constant => 1.0,
-            Some(rc) => {
-                let f = (d + h) / (2.0 * h) * (n - 1) as f32;
-                // (0 <= f <= n - 1 here: through i32 the conversion is one
-                // instruction, the same value.)
-                let i = (f as i32 as usize).min(n - 2);
-                lerp_at(if axis == 0 { &rc.0 } else { &rc.1 }, i, f - i as f32)
-            }
-            // Not separable: callers ask only when `is_separable`.
-            None => 0.0,
-        }
+        self.factors().map_or(0.0, |f| f.y(dy))
     }
 }
 
-/// A separable filter's factors ([`FilterTable::factors`]): the same values
-/// as [`FilterTable::x_factor`] and [`FilterTable::y_factor`], with the
-/// table found once rather than per call (a bucket asks for six per sample).
+/// A separable filter's factors ([`FilterTable::factors`]), what
+/// [`FilterTable::x_factor`] and [`FilterTable::y_factor`] give, with the
+/// table found once rather than per call (a bucket asks for six per
+/// sample).
 #[derive(Clone, Copy, Debug)]
 pub struct Factors<'a> {
     hx: f32,

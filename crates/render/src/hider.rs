@@ -497,22 +497,22 @@ impl Samples {
         let (mut pos_x, mut pos_y) = (vec![0.0f32; n], vec![0.0f32; n]);
         let lanes = if ns <= LANES { w * h * LANES } else { 0 };
         let (mut lane_x, mut lane_y) = (vec![0.0; lanes], vec![0.0; lanes]);
-        // [`Samples::jittered`] pixel by pixel, over its samples in one loop
-        // of plain arithmetic (vector code): the same values.
+        // The positions `jittered` defines, pixel by pixel, over its samples
+        // in one loop of plain arithmetic (vector code): the same values.
         let strata: Vec<(f32, f32, u32)> = (0..ns).map(|k| ((k % xs) as f32, (k / xs) as f32, (k as u32).wrapping_mul(HASH_S))).collect();
         let (fx, fy) = (xs as f32, ys as f32);
         for py in y0..y0 + h as i64 {
             for px in x0..x0 + w as i64 {
-                let i0 = s.pixel(px, py) * ns;
-                let (xs_, ys_) = (&mut pos_x[i0..i0 + ns], &mut pos_y[i0..i0 + ns]);
+                let p = s.pixel(px, py);
+                let (xs_, ys_) = (&mut pos_x[p * ns..(p + 1) * ns], &mut pos_y[p * ns..(p + 1) * ns]);
                 let base = hash_base(px as u32, py as u32);
                 let (pxf, pyf) = (px as f32, py as f32);
-                for (k, &(sx, sy, hs)) in strata.iter().enumerate().take(ns) {
+                for (k, &(sx, sy, hs)) in strata.iter().enumerate() {
                     xs_[k] = pxf + (sx + hash_finish(base ^ hs)) / fx;
                     ys_[k] = pyf + (sy + hash_finish(base ^ hs ^ HASH_AXIS)) / fy;
                 }
                 if lanes > 0 {
-                    let l0 = s.pixel(px, py) * LANES;
+                    let l0 = p * LANES;
                     for k in 0..ns {
                         lane_x[l0 + k] = xs_[k] - pxf;
                         lane_y[l0 + k] = ys_[k] - pyf;
