@@ -607,10 +607,12 @@ fn bucket_window_mv<'a>(st: &mut BucketState<'a>, surf: &dyn crate::prim::Surfac
     st.bucket_window_body(surf, piece, prim, n, rect)
 }
 
-/// Sets a pixel's farthest and nearest opaque depths from its samples'.
-fn update_pixel_max(opaque_z: &[f32], pixel_max_z: &mut [f32], pixel_min_z: &mut [f32], pixel: usize, ns: usize) {
+/// Sets a pixel's farthest and nearest opaque depths from its samples'
+/// (the farthest no deeper than `layers_z`, where its layers hide every
+/// sample: see [`Layers`]).
+fn update_pixel_max(opaque_z: &[f32], layers_z: &[f32], pixel_max_z: &mut [f32], pixel_min_z: &mut [f32], pixel: usize, ns: usize) {
     let zs = &opaque_z[pixel * ns..(pixel + 1) * ns];
-    pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    pixel_max_z[pixel] = zs.iter().copied().fold(f32::NEG_INFINITY, f32::max).min(layers_z[pixel]);
     pixel_min_z[pixel] = zs.iter().copied().fold(f32::INFINITY, f32::min);
 }
 
@@ -632,6 +634,9 @@ struct BucketState<'a> {
     grid_serial: u32,
     /// How depths map to the bins of `buf.bins` (see [`Bins`]).
     bins: Bins,
+    /// The transmittance at or below which a pixel's [`Layers`] make every
+    /// sample opaque enough.
+    layers_cut: f32,
 }
 
 /// A bucket's buffers, which its worker's next bucket takes over (emptied
@@ -660,8 +665,18 @@ struct Scratch {
     touched: Vec<u32>,
     /// Nearest opaque depth per sample.
     opaque_z: Vec<f32>,
-    /// Farthest of the samples' opaque depths, per pixel.
+    /// Farthest of the samples' opaque depths, per pixel (no deeper than
+    /// `layers_z`).
     pixel_max_z: Vec<f32>,
+    /// Per pixel: the transmittance of the layers it has taken, by depth
+    /// (see [`Layers`]); the depth behind which they hide every sample
+    /// (infinity until they do); and the layer the grid being sampled
+    /// leaves in it, counted when the grid is done (see
+    /// [`BucketState::note_layer`]), with the pixels that have one.
+    layers: Vec<Layers>,
+    layers_z: Vec<f32>,
+    layer_notes: Vec<LayerNote>,
+    noted: Vec<u32>,
     /// The nearest opaque depth over each pixel's samples: a point in
     /// front of it is hidden at none of them.
     pixel_min_z: Vec<f32>,
@@ -705,6 +720,10 @@ impl Scratch {
         refill(&mut self.opaque_z, n, f32::INFINITY);
         refill(&mut self.pixel_max_z, npix, f32::INFINITY);
         refill(&mut self.pixel_min_z, npix, f32::INFINITY);
+        refill(&mut self.layers, npix, Layers::default());
+        refill(&mut self.layers_z, npix, f32::INFINITY);
+        refill(&mut self.layer_notes, npix, LayerNote::default());
+        self.noted.clear();
         refill(&mut self.acc, n, Acc::default());
         refill(&mut self.segs, npix, Seg::default());
         refill(&mut self.done, npix * ns.div_ceil(64), 0);
@@ -977,6 +996,13 @@ impl Bins {
         i.max(self.cursor)
     }
 
+    /// The nearest depth that goes to bin `i` or a later one (for `i` in
+    /// 1..n: a point at a depth of at least this is binned at `i` or after).
+    #[inline]
+    fn start(&self, i: usize) -> f32 {
+        key_depth((self.base + i as u32) << self.shift)
+    }
+
     /// Bins wholly nearer than `front` end before this one.
     #[inline]
     fn passed(&self, front: f32) -> usize {
@@ -990,6 +1016,66 @@ impl Bins {
 struct Bin {
     chunks: Vec<u32>,
     len: usize,
+}
+
+/// Depth bins per slab of [`Layers`] (a power of two: a slab is 2^-7 of its
+/// depth wide at the finest bins).
+const SLAB_SHIFT: usize = 3;
+
+/// Slabs a pixel's [`Layers`] tracks, from the first not yet composited.
+const SLABS: usize = 16;
+
+/// 0, 1, ... SLABS - 1.
+const SLAB_INDEX: [i32; SLABS] = {
+    let mut a = [0; SLABS];
+    let mut i = 0;
+    while i < SLABS {
+        a[i] = i as i32;
+        i += 1;
+    }
+    a
+};
+
+/// A pixel's layers not yet composited, for culling what they will hide
+/// before it is stored. Compositing multiplies a sample's transmittance by
+/// 1 - opacity of every point in front of it, in any order: so the product
+/// over the points that cover all of a pixel's samples, in bins before a
+/// given one, bounds the transmittance of every sample there, composited or
+/// not. Once it is below `othreshold`'s limit every sample will be opaque
+/// enough before that bin, and a point there would be composited into
+/// none (see [`BucketState::count_layer`]).
+///
+/// The layers are counted by slabs of [`SLAB_SHIFT`] bins, those in the
+/// [`SLABS`] slabs from `origin` on (farther ones are not counted): `front[i]`
+/// is the product over the layers in slabs before `origin + i`, `all` over
+/// all of them.
+#[derive(Clone, Copy)]
+struct Layers {
+    origin: u32,
+    all: f32,
+    front: [f32; SLABS],
+}
+
+impl Default for Layers {
+    fn default() -> Self {
+        Layers { origin: 0, all: 1.0, front: [1.0; SLABS] }
+    }
+}
+
+/// The layer a grid leaves in a pixel, until the grid is done: the grid's
+/// serial, the bin of its farthest point there and the most transmittance
+/// of any (see [`BucketState::note_layer`]).
+#[derive(Clone, Copy, Default)]
+struct LayerNote {
+    serial: u32,
+    bin: u32,
+    clear: f32,
+}
+
+/// The inverse of [`depth_key`].
+#[inline]
+fn key_depth(k: u32) -> f32 {
+    f32::from_bits(if k >> 31 == 1 { k & 0x7fff_ffff } else { !k })
 }
 
 const MAX_SPLIT_DEPTH: u32 = 28;
@@ -1072,6 +1158,8 @@ impl<'a> BucketState<'a> {
             }
         }
         self.bins = Bins::new(lo, hi, self.camera.near, self.camera.far);
+        let limit = self.trans_limit();
+        self.layers_cut = limit[0].min(limit[1]).min(limit[2]).max(0.0) * 0.999;
         self.buf.bins.resize_with(self.bins.n.max(self.buf.bins.len()), Bin::default);
         while let Some(Reverse(w)) = queue.pop() {
             // Every point still to come lies at or behind this piece's
@@ -1238,7 +1326,7 @@ impl<'a> BucketState<'a> {
                 }
                 let h = buf.store[at(k as u32 as usize)];
                 if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
-                    update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
+                    update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
                     opaque_pixel = u32::MAX;
                 }
                 let p = h.pixel as usize;
@@ -1325,7 +1413,7 @@ impl<'a> BucketState<'a> {
             buf.keys = keys;
             buf.gids = gids;
             if opaque_pixel != u32::MAX {
-                update_pixel_max(&buf.opaque_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
+                update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
             }
             let Bin { mut chunks, .. } = bin;
             buf.free.append(&mut chunks);
@@ -1787,19 +1875,20 @@ impl<'a> BucketState<'a> {
     /// one stored point per pixel instead of one per sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool) {
+    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool, layer: bool) {
         if z < self.camera.near || z > self.camera.far {
             return;
         }
         let ns = self.samples.ns;
         let base = pixel * ns + group * 64;
+        // Behind every sample's opaque depth, or behind the layers that
+        // will make them all opaque enough.
+        if z >= self.buf.pixel_max_z[pixel] {
+            return;
+        }
         if z >= self.buf.pixel_min_z[pixel] {
-            // Behind an opaque depth at some sample: at all of them, or
-            // keep those it is in front of (every sample compared, without
-            // branches).
-            if z >= self.buf.pixel_max_z[pixel] {
-                return;
-            }
+            // Behind an opaque depth at some sample: keep those it is in
+            // front of (every sample compared, without branches).
             let zs = &self.buf.opaque_z[base..base + (ns - group * 64).min(64)];
             let keep = zs.iter().enumerate().fold(0u64, |k, (b, &oz)| k | (u64::from(z < oz) << b));
             mask &= keep;
@@ -1820,7 +1909,11 @@ impl<'a> BucketState<'a> {
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
         let hit = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, front, z, zlo, zhi, c: c.to_array(), o: o.to_array() };
-        let bin = &mut self.buf.bins[self.bins.of(z)];
+        let b = self.bins.of(z);
+        if layer {
+            self.note_layer(pixel, b, o);
+        }
+        let bin = &mut self.buf.bins[b];
         let i = bin.len % CHUNK;
         if i == 0 {
             let chunk = self.buf.free.pop().unwrap_or_else(|| {
@@ -1833,6 +1926,103 @@ impl<'a> BucketState<'a> {
         let chunk = bin.chunks[bin.len / CHUNK] as usize;
         bin.len += 1;
         self.buf.store[chunk * CHUNK + i] = hit;
+    }
+
+    /// Notes a stored point of opacity `o` covering all of pixel `pixel`'s
+    /// samples (one of `ns <= 64`), in bin `b`, from inside the outline of
+    /// the grid being sampled (see [`BucketState::mark_outline`]): when the
+    /// grid is done its layer there counts into the pixel's [`Layers`]
+    /// ([`BucketState::count_layers`]).
+    ///
+    /// A grid's points in a pixel count as one layer, of the most
+    /// transmittance among them and in the bin of the farthest: compositing
+    /// takes at least one of them (where two micropolygons hold the pixel's
+    /// centre, on the edge they share, it takes one of the two points), and
+    /// any one lets through no more than that. Only points inside a grid's
+    /// outline count, so that no point counted repeats another grid's.
+    /// Opacities outside 0..=1 count as none (as the opaque-depth tests
+    /// assume too, compositing never raises transmittance).
+    #[inline(always)]
+    fn note_layer(&mut self, pixel: usize, b: usize, o: Vec3) {
+        if self.samples.ns > 64 {
+            return;
+        }
+        let clear = if o.cmpge(Vec3::ZERO).all() && o.cmple(Vec3::ONE).all() { (Vec3::ONE - o).max_element() } else { 1.0 };
+        let n = &mut self.buf.layer_notes[pixel];
+        if n.serial != self.grid_serial {
+            *n = LayerNote { serial: self.grid_serial, bin: b as u32, clear };
+            self.buf.noted.push(pixel as u32);
+        } else {
+            n.bin = n.bin.max(b as u32);
+            n.clear = n.clear.max(clear);
+        }
+    }
+
+    /// Counts the layers the grid just sampled left (see
+    /// [`BucketState::note_layer`]).
+    #[inline(always)]
+    fn count_layers(&mut self) {
+        let noted = std::mem::take(&mut self.buf.noted);
+        for &p in &noted {
+            let n = self.buf.layer_notes[p as usize];
+            self.count_layer(p as usize, n.bin as usize, n.clear);
+        }
+        self.buf.noted = noted;
+        self.buf.noted.clear();
+    }
+
+    /// Counts a layer of transmittance `clear` (at most, in every channel)
+    /// covering all of pixel `pixel`'s samples, in bin `b`, into the pixel's
+    /// [`Layers`], and lowers its farthest opaque depth to where they hide
+    /// every sample. A sample is opaque enough when its transmittance is
+    /// at most `1 - othreshold` in each channel; the bound is compared with
+    /// the least channel's limit less a thousandth, far more than the
+    /// rounding of the products.
+    #[inline(always)]
+    fn count_layer(&mut self, pixel: usize, b: usize, clear: f32) {
+        let l = &mut self.buf.layers[pixel];
+        // The window moves on with the cursor (the slabs it passed are
+        // before every slab to come).
+        let now = (self.bins.cursor >> SLAB_SHIFT) as u32;
+        if l.origin < now {
+            let d = ((now - l.origin) as usize).min(SLABS);
+            l.front.copy_within(d.., 0);
+            l.front[SLABS - d..].fill(l.all);
+            l.origin = now;
+        }
+        let Some(j) = ((b >> SLAB_SHIFT) as u32).checked_sub(l.origin).map(|j| j as usize).filter(|&j| j < SLABS) else { return };
+        // Every slab behind this one has the layer in front (vector code:
+        // a select and a product per lane).
+        let j = j as i32;
+        for (f, i) in l.front.iter_mut().zip(SLAB_INDEX) {
+            *f *= if i > j { clear } else { 1.0 };
+        }
+        l.all *= clear;
+        // The products only fall from slab to slab (each factor is in
+        // 0..=1): the slabs not yet hidden come first, and the count of
+        // them is the first hidden one.
+        let cut = self.layers_cut;
+        let open = l.front.iter().map(|&f| u32::from(f > cut)).sum::<u32>();
+        let hide = if open < SLABS as u32 {
+            Some(l.origin + open)
+        } else if l.all <= cut {
+            Some(l.origin + SLABS as u32)
+        } else {
+            None
+        };
+        let Some(s) = hide else { return };
+        let first = (s as usize) << SLAB_SHIFT;
+        if first == 0 || first >= self.bins.n {
+            return;
+        }
+        // (Less a margin, as for the queue's front: pieces are culled by
+        // their bounds.)
+        let zs = self.bins.start(first);
+        let zs = zs + 1e-4 * zs.abs() + 1e-6;
+        if zs < self.buf.layers_z[pixel] {
+            self.buf.layers_z[pixel] = zs;
+            self.buf.pixel_max_z[pixel] = self.buf.pixel_max_z[pixel].min(zs);
+        }
     }
 
     /// Takes what one micropolygon of the grid being sampled leaves in a
@@ -1892,14 +2082,14 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
             let inv = 1.0 / m.n;
-            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte);
+            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte, false);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
     }
 
     fn update_pixel_max(&mut self, pixel: usize) {
-        update_pixel_max(&self.buf.opaque_z, &mut self.buf.pixel_max_z, &mut self.buf.pixel_min_z, pixel, self.samples.ns);
+        update_pixel_max(&self.buf.opaque_z, &self.buf.layers_z, &mut self.buf.pixel_max_z, &mut self.buf.pixel_min_z, pixel, self.samples.ns);
     }
 
     /// Marks the pixels that the outline of the grid's sampled
@@ -1923,6 +2113,7 @@ impl<'a> BucketState<'a> {
         self.grid_serial = self.grid_serial.wrapping_add(1);
         if self.grid_serial == 0 {
             self.buf.outline.fill(0);
+            self.buf.layer_notes.fill(LayerNote::default());
             self.grid_serial = 1;
         }
         let (nu, nv) = (grid.nu, grid.nv);
@@ -2157,7 +2348,7 @@ impl<'a> BucketState<'a> {
                                 // when its centre is on the edge two
                                 // micropolygons share: compositing counts
                                 // such a pair once), stored at once.
-                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte);
+                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte, true);
                             } else {
                                 self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
                             }
@@ -2198,7 +2389,7 @@ impl<'a> BucketState<'a> {
                             if ns <= 64 {
                                 self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
                             } else {
-                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte);
+                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte, false);
                             }
                         }
                     }
@@ -2206,6 +2397,7 @@ impl<'a> BucketState<'a> {
             }
         }
         self.emit_merged(matte);
+        self.count_layers();
         (self.buf.behind, self.buf.shapes, self.buf.winding) = (behind, shapes, winding);
         self.stats.micropolygons.fetch_add(mpolys, Ordering::Relaxed);
     }
@@ -2240,7 +2432,7 @@ impl<'a> BucketState<'a> {
                             }
                         }
                         if mask != 0 {
-                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte);
+                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte, false);
                         }
                     }
                 }
@@ -2786,6 +2978,7 @@ fn render_bucket<'s>(
         points: 0,
         grid_serial: 0,
         bins: Bins::default(),
+        layers_cut: 0.0,
     };
     st.process_all(prims);
     st.composite_upto(st.bins.n);

@@ -447,6 +447,42 @@ fn layers_behind_an_opaque_enough_stack_are_culled() {
 }
 
 #[test]
+fn layers_hide_what_lies_behind_them_before_they_are_composited() {
+    // Faint tilted squares (one grid each), each reaching from depth 2 to
+    // 2.2 across the frame, 0.0002 apart: while the queue takes them, in
+    // the order of their nearest depths, the points of most pixels wait
+    // uncomposited (a pixel 0.1 deep holds 500 squares' points before the
+    // first of them is final). The layers' product still bounds every
+    // sample's transmittance, and once it is below `othreshold`'s limit
+    // (after 274 layers) the squares behind make no points there: 1200
+    // squares make no more points than 600. The pixels are the analytic
+    // composite.
+    let header = HEADER.replace("Format 200 200 1", "Format 32 32 1");
+    let stack = |n: usize| {
+        let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nShadingRate 9\nOpacity 0.02 0.02 0.02\n");
+        for i in 0..n {
+            let z = 2.0 + i as f32 * 0.0002;
+            rib.push_str(&format!("Polygon \"P\" [-1.2 -1.2 {z} 1.2 -1.2 {} 1.2 1.2 {} -1.2 1.2 {z}]\n", z + 0.2, z + 0.2));
+        }
+        rib.push_str("WorldEnd\n");
+        let mut c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        c.frames.remove(0)
+    };
+    let k = (0.004f64.ln() / 0.98f64.ln()).ceil() as i32;
+    let expected = 1.0 - 0.98f64.powi(k);
+    let (few, many) = (stack(600), stack(1200));
+    for f in [&few, &many] {
+        for ch in [0, 3] {
+            let got = mean(f, ch);
+            assert!((got - expected).abs() < 1e-4, "channel {ch}: {got}, expected {expected}");
+        }
+    }
+    let points = |f: &Frame| f.stats.visible_points.load(std::sync::atomic::Ordering::Relaxed);
+    assert!(points(&many) <= points(&few), "{} visible points for 1200 layers, {} for 600", points(&many), points(&few));
+}
+
+#[test]
 fn crop_windows_tile_the_image_exactly() {
     let scene = "WorldBegin\nLightSource \"distantlight\" 1\nSurface \"plastic\"\nTranslate 0.2 0 5\nSphere 0.7 -0.7 0.7 360\nWorldEnd\n";
     let base = HEADER.replace("PixelFilter \"box\" 1 1", "PixelFilter \"gaussian\" 2 2");
