@@ -134,6 +134,39 @@ impl Factors<'_> {
         lerp_at(v, i, f - i as f32)
     }
 
+    /// The factors at offsets `d`, into `out`, as [`Factors::factor`]
+    /// gives them bit for bit, in one loop without branches.
+    #[inline(always)]
+    fn factors_into(d: &[f32], out: &mut [f32], h: f32, v: &[f32]) {
+        if v.len() < 2 {
+            for (o, &d) in out.iter_mut().zip(d) {
+                *o = if d.abs() > h { 0.0 } else { 1.0 };
+            }
+            return;
+        }
+        let n = v.len();
+        for (o, &d) in out.iter_mut().zip(d) {
+            let f = (d + h) / (2.0 * h) * (n - 1) as f32;
+            // Out of the support f may be out of range too: the index is
+            // clamped, and the weight replaced by 0.
+            let i = ((f as i32).max(0) as usize).min(n - 2);
+            let w = lerp_at(v, i, f - i as f32);
+            *o = if d.abs() > h { 0.0 } else { w };
+        }
+    }
+
+    /// [`Factors::x`] at the offsets `dx`, into `out`.
+    #[inline(always)]
+    pub fn x_into(&self, dx: &[f32], out: &mut [f32]) {
+        Self::factors_into(dx, out, self.hx, self.row)
+    }
+
+    /// [`Factors::y`] at the offsets `dy`, into `out`.
+    #[inline(always)]
+    pub fn y_into(&self, dy: &[f32], out: &mut [f32]) {
+        Self::factors_into(dy, out, self.hy, self.col)
+    }
+
     /// [`FilterTable::x_factor`].
     #[inline(always)]
     pub fn x(&self, dx: f32) -> f32 {
@@ -176,6 +209,24 @@ mod tests {
                 let dy = (k as f32 * 0.414_214).fract() * w - 0.5 * w;
                 let err = (t.weight(dx, dy) - f.weight(dx, dy)).abs();
                 assert!(err <= 2e-3 * peak, "{name} at ({dx}, {dy}): {} vs {}", t.weight(dx, dy), f.weight(dx, dy));
+            }
+        }
+    }
+
+    #[test]
+    fn factors_in_lanes_are_the_scalar_ones() {
+        for (name, w) in [("gaussian", 2.0), ("box", 1.0), ("gaussian", 3.0)] {
+            let f = PixelFilter::from_name(name, w, w).expect("known filter");
+            let t = FilterTable::new(&f, w, w);
+            let fs = t.factors().expect("separable");
+            let mut d: Vec<f32> = (0..1600).map(|k| (k as f32 * 0.618_034).fract() * 1.6 * w - 0.8 * w).collect();
+            d.extend([0.5 * w, -0.5 * w, 0.5 * w + 1e-3, f32::INFINITY, f32::NEG_INFINITY, 0.0, 1e-7, -1e-7, 0.25]);
+            let (mut x, mut y) = (vec![0.0; d.len()], vec![0.0; d.len()]);
+            fs.x_into(&d, &mut x);
+            fs.y_into(&d, &mut y);
+            for (l, &d) in d.iter().enumerate() {
+                assert_eq!(x[l].to_bits(), fs.x(d).to_bits(), "{name} x at {d}");
+                assert_eq!(y[l].to_bits(), fs.y(d).to_bits(), "{name} y at {d}");
             }
         }
     }

@@ -427,6 +427,42 @@ mod sample_tests {
     }
 }
 
+#[cfg(test)]
+mod filter_block_tests {
+    use super::{filter_block, SampleValue};
+    use crate::filter::PixelFilter;
+    use crate::filter_table::FilterTable;
+
+    #[test]
+    fn a_block_is_the_samples_weighted_one_by_one() {
+        let f = PixelFilter::from_name("gaussian", 2.0, 2.0).expect("gaussian");
+        let t = FilterTable::new(&f, 2.0, 2.0);
+        let fs = t.factors().expect("separable");
+        for (ns, (qx, qy)) in [(9usize, (37i64, -1i64)), (16, (0, 700)), (1, (-1, 5))] {
+            let r = |k: usize, a: f32| (k as f32 * a).fract();
+            let xs: Vec<f32> = (0..ns).map(|l| qx as f32 + r(l, 0.618_034)).collect();
+            let ys: Vec<f32> = (0..ns).map(|l| qy as f32 + r(l, 0.414_214)).collect();
+            let values: Vec<SampleValue> = (0..ns).map(|l| SampleValue { c: [r(l, 0.3), r(l, 0.7), f32::INFINITY], a: r(l, 0.9), z: 1.0 }).collect();
+            let blk = filter_block::<3>(&fs, (&xs, &ys), (qx as f32, qy as f32), &values);
+            let mut want = [[[0.0f32; 8]; 3]; 3];
+            for (l, v) in values.iter().enumerate() {
+                let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
+                for (dy, row) in want.iter_mut().enumerate() {
+                    for (dx, b) in row.iter_mut().enumerate() {
+                        let w = fs.x(xs[l] - ((qx + dx as i64 - 1) as f32 + 0.5)) * fs.y(ys[l] - ((qy + dy as i64 - 1) as f32 + 0.5));
+                        if w != 0.0 {
+                            for k in 0..8 {
+                                b[k] += w * v8[k];
+                            }
+                        }
+                    }
+                }
+            }
+            assert_eq!(blk.map(|r| r.map(|b| b.map(f32::to_bits))), want.map(|r| r.map(|b| b.map(f32::to_bits))), "{ns} samples at ({qx}, {qy})");
+        }
+    }
+}
+
 /// Deterministic jitter in [0, 1) from integer coordinates.
 #[inline]
 #[cfg(test)]
@@ -711,6 +747,7 @@ struct Scratch {
     wx: Vec<f32>,
     wy: Vec<f32>,
     filter_sums: Vec<[f32; 8]>,
+    filter_block: Vec<[f32; 8]>,
 }
 
 impl Scratch {
@@ -3006,15 +3043,17 @@ fn render_bucket<'s>(
     let filter = settings.filter;
     let tile = ((px0, px1, py0, py1), (mx, my));
     if let Some(factors) = filter.factors() {
-        // Each sample, source pixel by source pixel in order, into the
-        // pixels of the tile its x and y factors reach (the 2 m + 1 columns
-        // and rows around it): a pixel's weights are products, the same as
-        // `weight` gives, and every pixel sums its samples in `filter_tile`'s
-        // order, with the same products: the same values bit for bit.
+        // Source pixel by source pixel: its samples' x and y factors for the
+        // 2 m + 1 columns and rows of pixels around it (a weight is their
+        // product, the same as `weight` gives), its samples weighted into a
+        // block of sums for those pixels, and the block into the pixels of
+        // the tile it reaches.
         let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
         let (mut fxs, mut fys) = (std::mem::take(&mut buf.wx), std::mem::take(&mut buf.wy));
-        refill(&mut fxs, kx, 0.0f32);
-        refill(&mut fys, ky, 0.0f32);
+        refill(&mut fxs, kx * ns, 0.0f32);
+        refill(&mut fys, ky * ns, 0.0f32);
+        let mut block = std::mem::take(&mut buf.filter_block);
+        refill(&mut block, kx * ky, [0.0f32; 8]);
         let (tw, th) = (px1 - px0, py1 - py0);
         let mut sums = std::mem::take(&mut buf.filter_sums);
         refill(&mut sums, tw * th, [0.0f32; 8]);
@@ -3029,32 +3068,63 @@ fn render_bucket<'s>(
                 if dxs.is_empty() || dys.is_empty() {
                     continue;
                 }
-                let first = (qx + dxs.start as i64 - mx - tx0) as usize;
                 let i0 = s.index(qx, qy, 0);
-                for (i, v) in (i0..).zip(&values[i0..i0 + ns]) {
-                    let (x, y) = s.at(i);
-                    for (d, f) in fxs.iter_mut().enumerate() {
-                        *f = factors.x(x - ((qx + d as i64 - mx) as f32 + 0.5));
+                let (xs, ys) = (&s.pos_x[i0..i0 + ns], &s.pos_y[i0..i0 + ns]);
+                let first = (qx + dxs.start as i64 - mx - tx0) as usize;
+                // The common case (a 3 x 3 neighbourhood, at most 16
+                // samples a pixel) in registers.
+                if kx == 3 && ky == 3 && ns <= LANES {
+                    let blk = filter_block::<3>(&factors, (xs, ys), (qx as f32, qy as f32), &values[i0..i0 + ns]);
+                    for dy in dys.clone() {
+                        let row = (qy + dy as i64 - my - ty0) as usize * tw + first;
+                        for (acc, b) in sums[row..row + dxs.len()].iter_mut().zip(&blk[dy][dxs.clone()]) {
+                            for k in 0..8 {
+                                acc[k] += b[k];
+                            }
+                        }
                     }
-                    for (d, f) in fys.iter_mut().enumerate() {
-                        *f = factors.y(y - ((qy + d as i64 - my) as f32 + 0.5));
+                    continue;
+                }
+                // Factors by column (row), over the samples.
+                for d in dxs.clone() {
+                    let c = (qx + d as i64 - mx) as f32 + 0.5;
+                    for (f, &x) in fxs[d * ns..(d + 1) * ns].iter_mut().zip(xs) {
+                        *f = factors.x(x - c);
                     }
+                }
+                for d in dys.clone() {
+                    let c = (qy + d as i64 - my) as f32 + 0.5;
+                    for (f, &y) in fys[d * ns..(d + 1) * ns].iter_mut().zip(ys) {
+                        *f = factors.y(y - c);
+                    }
+                }
+                for dy in dys.clone() {
+                    block[dy * kx + dxs.start..dy * kx + dxs.end].fill([0.0; 8]);
+                }
+                for (l, v) in values[i0..i0 + ns].iter().enumerate() {
                     // One vector: colour, alpha and the weight itself
                     // (times 1) in eight lanes.
                     let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
-                    for (dy, &fy) in fys.iter().enumerate().take(dys.end).skip(dys.start) {
-                        let row = (qy + dy as i64 - my - ty0) as usize * tw + first;
-                        for (acc, &fx) in sums[row..row + dxs.len()].iter_mut().zip(&fxs[dxs.clone()]) {
-                            let w = fx * fy;
+                    for dy in dys.clone() {
+                        let fy = fys[dy * ns + l];
+                        for dx in dxs.clone() {
+                            let w = fxs[dx * ns + l] * fy;
                             // A zero weight adds +0 instead of its product
                             // (selected, not branched on: whether a jittered
                             // sample reaches a pixel is a coin toss for the
-                            // branch predictor). A sum starts at +0 and so
-                            // never is -0, and x + 0 is x: the same bits,
-                            // and no 0 * inf.
+                            // branch predictor), and no 0 * inf.
+                            let b = &mut block[dy * kx + dx];
                             for k in 0..8 {
-                                acc[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
+                                b[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
                             }
+                        }
+                    }
+                }
+                for dy in dys.clone() {
+                    let row = (qy + dy as i64 - my - ty0) as usize * tw + first;
+                    for (acc, b) in sums[row..row + dxs.len()].iter_mut().zip(&block[dy * kx + dxs.start..dy * kx + dxs.end]) {
+                        for k in 0..8 {
+                            acc[k] += b[k];
                         }
                     }
                 }
@@ -3072,7 +3142,7 @@ fn render_bucket<'s>(
                 zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
             }
         }
-        (buf.wx, buf.wy, buf.filter_sums) = (fxs, fys, sums);
+        (buf.wx, buf.wy, buf.filter_sums, buf.filter_block) = (fxs, fys, sums, block);
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
@@ -3087,6 +3157,49 @@ fn render_bucket<'s>(
     buf.values = values;
     *scratch = buf;
     (rgba, zs)
+}
+
+/// The weighted sums the samples of source pixel (`qx`, `qy`) (at most
+/// [`LANES`], at `xs`, `ys`, with values `values`) give the `K` x `K`
+/// pixels around it: colour, alpha and weight in eight lanes, by row and
+/// column. Every factor is found in lanes, and the sums stay in registers.
+#[inline(always)]
+fn filter_block<const K: usize>(factors: &crate::filter_table::Factors, (xs, ys): (&[f32], &[f32]), (qx, qy): (f32, f32), values: &[SampleValue]) -> [[[f32; 8]; K]; K] {
+    let (m, ns) = ((K / 2) as f32, values.len().min(LANES));
+    // The offsets from each pixel's centre, as the per-sample loop takes
+    // them, x - ((qx + d - m) + 0.5), column by column (`ns` apart), and
+    // their factors in one loop over them all.
+    let (mut dx, mut dy) = ([[0.0f32; LANES]; K], [[0.0f32; LANES]; K]);
+    let (dxf, dyf) = (dx.as_flattened_mut(), dy.as_flattened_mut());
+    for d in 0..K {
+        let c = d as f32 - m + 0.5;
+        for l in 0..ns {
+            dxf[d * ns + l] = xs[l] - (qx + c);
+            dyf[d * ns + l] = ys[l] - (qy + c);
+        }
+    }
+    let (mut fx, mut fy) = ([[0.0f32; LANES]; K], [[0.0f32; LANES]; K]);
+    factors.x_into(&dxf[..K * ns], &mut fx.as_flattened_mut()[..K * ns]);
+    factors.y_into(&dyf[..K * ns], &mut fy.as_flattened_mut()[..K * ns]);
+    let (fx, fy) = (fx.as_flattened(), fy.as_flattened());
+    let mut blk = [[[0.0f32; 8]; K]; K];
+    for (l, v) in values.iter().enumerate().take(ns) {
+        // One vector: colour, alpha and the weight itself (times 1).
+        let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
+        for (dy, row) in blk.iter_mut().enumerate() {
+            for (dx, b) in row.iter_mut().enumerate() {
+                let w = fx[dx * ns + l] * fy[dy * ns + l];
+                // A zero weight adds +0 instead of its product (selected,
+                // not branched on: whether a jittered sample reaches a
+                // pixel is a coin toss for the branch predictor), and no
+                // 0 * inf.
+                for k in 0..8 {
+                    b[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
+                }
+            }
+        }
+    }
+    blk
 }
 
 /// Filters a bucket's samples into its pixels: each pixel is the weighted
