@@ -797,8 +797,11 @@ struct Merged {
 
 /// A sample's composite of the visible points already known to be final
 /// (channels in four lanes, the fourth unused, so that compositing a
-/// point is one vector operation per quantity).
+/// point is one vector operation per quantity). One cache line: the
+/// samples' accumulators outgrow the caches, and compositing a point
+/// touches all of one.
 #[derive(Clone, Copy)]
+#[repr(C, align(64))]
 struct Acc {
     c: [f32; 4],
     a: [f32; 4],
@@ -820,18 +823,24 @@ impl Default for Acc {
 /// neighbouring micropolygons once.
 #[derive(Clone, Copy)]
 struct Last {
-    prim: u32,
+    /// The primitive and winding: `prim << 1 | front` (a bucket's list
+    /// holds far fewer than 2^31 primitives).
+    side: u32,
     zlo: f32,
     zhi: f32,
-    front: bool,
 }
 
 impl Last {
-    const NONE: Last = Last { prim: u32::MAX, zlo: f32::INFINITY, zhi: f32::NEG_INFINITY, front: false };
+    const NONE: Last = Last { side: u32::MAX, zlo: f32::INFINITY, zhi: f32::NEG_INFINITY };
+
+    #[inline(always)]
+    fn side(h: &Hit) -> u32 {
+        h.prim << 1 | u32::from(h.front)
+    }
 
     #[inline(always)]
     fn of(h: &Hit) -> Last {
-        Last { prim: h.prim, zlo: h.zlo, zhi: h.zhi, front: h.front }
+        Last { side: Self::side(h), zlo: h.zlo, zhi: h.zhi }
     }
 
     /// Whether `h` repeats this point: of the same primitive, of the same
@@ -840,7 +849,7 @@ impl Last {
     /// edge they share, or two that both hold a pixel's centre).
     #[inline(always)]
     fn repeated_by(&self, h: &Hit) -> bool {
-        h.prim == self.prim && h.front == self.front && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), meet_eps(h.zhi))
+        Self::side(h) == self.side && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), meet_eps(h.zhi))
     }
 }
 
