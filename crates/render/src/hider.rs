@@ -1986,8 +1986,9 @@ impl<'a> BucketState<'a> {
     /// centre, on the edge they share, it takes one of the two points), and
     /// any one lets through no more than that. Only points inside a grid's
     /// outline count, so that no point counted repeats another grid's.
-    /// Opacities outside 0..=1 count as none (as the opaque-depth tests
-    /// assume too, compositing never raises transmittance).
+    /// Points of an opacity outside 0..=1 count as none: the bound, like
+    /// the opaque-depth tests, takes no point to raise a sample's
+    /// transmittance.
     #[inline(always)]
     fn note_layer(&mut self, pixel: usize, b: usize, o: Vec3) {
         if self.samples.ns > 64 {
@@ -2844,6 +2845,15 @@ struct SampleValue {
     z: f32,
 }
 
+impl SampleValue {
+    /// One vector for the filter: colour, alpha and the weight itself
+    /// (times 1) in eight lanes.
+    #[inline(always)]
+    fn lanes(&self) -> [f32; 8] {
+        [self.c[0], self.c[1], self.c[2], self.a, 1.0, 0.0, 0.0, 0.0]
+    }
+}
+
 /// Renders the window of the image: every bucket in parallel. The
 /// `delayed` primitives are expanded by the first bucket their bound
 /// reaches and freed after the last.
@@ -3111,21 +3121,11 @@ fn render_bucket<'s>(
                     block[dy * kx + dxs.start..dy * kx + dxs.end].fill([0.0; 8]);
                 }
                 for (l, v) in values[i0..i0 + ns].iter().enumerate() {
-                    // One vector: colour, alpha and the weight itself
-                    // (times 1) in eight lanes.
-                    let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
+                    let v8 = v.lanes();
                     for dy in dys.clone() {
                         let fy = fys[dy * ns + l];
                         for dx in dxs.clone() {
-                            let w = fxs[dx * ns + l] * fy;
-                            // A zero weight adds +0 instead of its product
-                            // (selected, not branched on: whether a jittered
-                            // sample reaches a pixel is a coin toss for the
-                            // branch predictor), and no 0 * inf.
-                            let b = &mut block[dy * kx + dx];
-                            for k in 0..8 {
-                                b[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
-                            }
+                            weigh(&mut block[dy * kx + dx], fxs[dx * ns + l] * fy, &v8);
                         }
                     }
                 }
@@ -3193,22 +3193,25 @@ fn filter_block<const K: usize>(factors: &crate::filter_table::Factors, (xs, ys)
     let (fx, fy) = (fx.as_flattened(), fy.as_flattened());
     let mut blk = [[[0.0f32; 8]; K]; K];
     for (l, v) in values.iter().enumerate().take(ns) {
-        // One vector: colour, alpha and the weight itself (times 1).
-        let v8 = [v.c[0], v.c[1], v.c[2], v.a, 1.0, 0.0, 0.0, 0.0];
+        let v8 = v.lanes();
         for (dy, row) in blk.iter_mut().enumerate() {
             for (dx, b) in row.iter_mut().enumerate() {
-                let w = fx[dx * ns + l] * fy[dy * ns + l];
-                // A zero weight adds +0 instead of its product (selected,
-                // not branched on: whether a jittered sample reaches a
-                // pixel is a coin toss for the branch predictor), and no
-                // 0 * inf.
-                for k in 0..8 {
-                    b[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
-                }
+                weigh(b, fx[dx * ns + l] * fy[dy * ns + l], &v8);
             }
         }
     }
     blk
+}
+
+/// Adds a sample's lanes `v8` ([`SampleValue::lanes`]) at weight `w` to the
+/// sums `b`. A zero weight adds +0 instead of its product (selected, not
+/// branched on: whether a jittered sample reaches a pixel is a coin toss
+/// for the branch predictor), and no 0 * inf.
+#[inline(always)]
+fn weigh(b: &mut [f32; 8], w: f32, v8: &[f32; 8]) {
+    for k in 0..8 {
+        b[k] += if w == 0.0 { 0.0 } else { w * v8[k] };
+    }
 }
 
 /// Filters a bucket's samples into its pixels: each pixel is the weighted
