@@ -118,24 +118,20 @@ pub struct Factors<'a> {
 }
 
 impl Factors<'_> {
-    #[inline(always)]
+    /// The factor at offset `d` of the support `-h..=h` tabulated in `v`
+    /// (1 inside it when `v` is empty): [`Factors::factors_into`] at one
+    /// offset. (Not inlined: only the general filter path calls it per
+    /// sample, and inlined into `render_bucket` it cost the 3x3 path 2%
+    /// more instructions on an empty frame; called, 2% fewer.)
+    #[inline(never)]
     fn factor(d: f32, h: f32, v: &[f32]) -> f32 {
-        if d.abs() > h {
-            return 0.0;
-        }
-        if v.len() < 2 {
-            return 1.0;
-        }
-        let n = v.len();
-        let f = (d + h) / (2.0 * h) * (n - 1) as f32;
-        // (0 <= f <= n - 1 here: through i32 the conversion is one
-        // instruction, the same value.)
-        let i = (f as i32 as usize).min(n - 2);
-        lerp_at(v, i, f - i as f32)
+        let mut out = [0.0];
+        Self::factors_into(&[d], &mut out, h, v);
+        out[0]
     }
 
-    /// The factors at offsets `d`, into `out`, as [`Factors::factor`]
-    /// gives them bit for bit, in one loop without branches.
+    /// The factors at offsets `d`, into `out`, in one loop without
+    /// branches (vector code).
     #[inline(always)]
     fn factors_into(d: &[f32], out: &mut [f32], h: f32, v: &[f32]) {
         if v.len() < 2 {
