@@ -2349,7 +2349,9 @@ impl<'a> BucketState<'a> {
                     let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
                     let full = u64::MAX >> (64 - ns);
                     for py in py0..py1 {
-                        let (c0, c1) = quad.centre_span(py, px0, px1);
+                        // The centres inside are one run of the row (see
+                        // `Quad::centre_run`): tested at its ends only.
+                        let (c0, c1) = quad.centre_run(py, px0, px1);
                         for px in px0..px1 {
                             let pixel = self.samples.pixel(px, py);
                             // Inside the grid's outline the pixel is covered:
@@ -2360,7 +2362,7 @@ impl<'a> BucketState<'a> {
                             // each triangle: the mean of the samples' own).
                             let inside = self.buf.outline[pixel] != serial;
                             let (mask, cx, cy) = if inside {
-                                if px < c0 || px >= c1 || !quad.holds_centre(px, py) {
+                                if px < c0 || px >= c1 {
                                     continue;
                                 }
                                 (full, px as f32 + 0.5, py as f32 + 0.5)
@@ -2720,6 +2722,26 @@ impl Quad {
         }
         let c0 = ifloor(lo + self.origin.0 - 0.5).max(px0);
         let c1 = (iceil(hi + self.origin.0 - 0.5) + 1).min(px1);
+        (c0, c1)
+    }
+
+    /// The pixels of row `py` within `px0..px1` whose centres are inside:
+    /// exactly those for which [`Quad::holds_centre`] is true, found by
+    /// testing from the ends of [`Quad::centre_span`] inwards. They are one
+    /// run: along a row each edge's value `a * rx + b * ry + c`, rounded as
+    /// it is evaluated, never decreases (a >= 0) or never increases
+    /// (a <= 0) with `px` (rounding is monotone, and `rx` grows with
+    /// `px`), so each edge passes a prefix or a suffix of the row (none
+    /// when its value is NaN), and the four pass where those meet.
+    #[inline(always)]
+    fn centre_run(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
+        let (mut c0, mut c1) = self.centre_span(py, px0, px1);
+        while c0 < c1 && !self.holds_centre(c0, py) {
+            c0 += 1;
+        }
+        while c1 > c0 && !self.holds_centre(c1 - 1, py) {
+            c1 -= 1;
+        }
         (c0, c1)
     }
 
