@@ -1118,6 +1118,19 @@ struct LayerNote {
     clear: f32,
 }
 
+/// The most transmittance a point of opacity `o` leaves in any channel,
+/// for [`BucketState::note_layer`]. Points of an opacity outside 0..=1
+/// count as none (1): the bound, like the opaque-depth tests, takes no
+/// point to raise a sample's transmittance.
+#[inline(always)]
+fn layer_clear(o: Vec3) -> f32 {
+    if o.cmpge(Vec3::ZERO).all() && o.cmple(Vec3::ONE).all() {
+        (Vec3::ONE - o).max_element()
+    } else {
+        1.0
+    }
+}
+
 /// The inverse of [`depth_key`].
 #[inline]
 fn key_depth(k: u32) -> f32 {
@@ -1921,7 +1934,7 @@ impl<'a> BucketState<'a> {
     /// one stored point per pixel instead of one per sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool, layer: bool) {
+    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool, layer: Option<f32>) {
         if z < self.camera.near || z > self.camera.far {
             return;
         }
@@ -1954,10 +1967,9 @@ impl<'a> BucketState<'a> {
         }
         let c = if matte { Vec3::ZERO } else { c };
         self.points += 1;
-        let hit = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, front, z, zlo, zhi, c: c.to_array(), o: o.to_array() };
         let b = self.bins.of(z);
-        if layer {
-            self.note_layer(pixel, b, o);
+        if let Some(clear) = layer {
+            self.note_layer(pixel, b, clear);
         }
         let bin = &mut self.buf.bins[b];
         let i = bin.len % CHUNK;
@@ -1971,10 +1983,11 @@ impl<'a> BucketState<'a> {
         }
         let chunk = bin.chunks[bin.len / CHUNK] as usize;
         bin.len += 1;
-        self.buf.store[chunk * CHUNK + i] = hit;
+        self.buf.store[chunk * CHUNK + i] = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, front, z, zlo, zhi, c: c.to_array(), o: o.to_array() };
     }
 
-    /// Notes a stored point of opacity `o` covering all of pixel `pixel`'s
+    /// Notes a stored point of transmittance at most `clear` (see
+    /// [`layer_clear`]) covering all of pixel `pixel`'s
     /// samples (one of `ns <= 64`), in bin `b`, from inside the outline of
     /// the grid being sampled (see [`BucketState::mark_outline`]): when the
     /// grid is done its layer there counts into the pixel's [`Layers`]
@@ -1986,15 +1999,11 @@ impl<'a> BucketState<'a> {
     /// centre, on the edge they share, it takes one of the two points), and
     /// any one lets through no more than that. Only points inside a grid's
     /// outline count, so that no point counted repeats another grid's.
-    /// Points of an opacity outside 0..=1 count as none: the bound, like
-    /// the opaque-depth tests, takes no point to raise a sample's
-    /// transmittance.
     #[inline(always)]
-    fn note_layer(&mut self, pixel: usize, b: usize, o: Vec3) {
+    fn note_layer(&mut self, pixel: usize, b: usize, clear: f32) {
         if self.samples.ns > 64 {
             return;
         }
-        let clear = if o.cmpge(Vec3::ZERO).all() && o.cmple(Vec3::ONE).all() { (Vec3::ONE - o).max_element() } else { 1.0 };
         let n = &mut self.buf.layer_notes[pixel];
         if n.serial != self.grid_serial {
             *n = LayerNote { serial: self.grid_serial, bin: b as u32, clear };
@@ -2129,7 +2138,7 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
             let inv = 1.0 / m.n;
-            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte, false);
+            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte, None);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
@@ -2334,6 +2343,7 @@ impl<'a> BucketState<'a> {
                 let opa = gather(&ids, |k| sh.oi.get(k));
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
+                let flat_clear = layer_clear(flat_o);
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
                 let front = shape.front;
                 // Convex quads, and quads with two corners in one (at a
@@ -2397,7 +2407,8 @@ impl<'a> BucketState<'a> {
                                 // when its centre is on the edge two
                                 // micropolygons share: compositing counts
                                 // such a pair once), stored at once.
-                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte, true);
+                                let clear = if smooth { layer_clear(o) } else { flat_clear };
+                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte, Some(clear));
                             } else {
                                 self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
                             }
@@ -2438,7 +2449,7 @@ impl<'a> BucketState<'a> {
                             if ns <= 64 {
                                 self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
                             } else {
-                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte, false);
+                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte, None);
                             }
                         }
                     }
@@ -2481,7 +2492,7 @@ impl<'a> BucketState<'a> {
                             }
                         }
                         if mask != 0 {
-                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte, false);
+                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte, None);
                         }
                     }
                 }
