@@ -463,6 +463,33 @@ mod filter_block_tests {
     }
 }
 
+#[cfg(test)]
+mod needed_sources_tests {
+    use super::{needed_sources, SampleValue};
+
+    #[test]
+    fn the_filter_takes_the_pixels_within_twice_its_reach_of_a_live_one() {
+        let (w, h, ns) = (13usize, 9usize, 4usize);
+        let empty = SampleValue { c: [0.0; 3], a: 0.0, z: f32::INFINITY };
+        let mut values = vec![empty; w * h * ns];
+        // One sample of some colour (no alpha) at (5, 4), one of some alpha
+        // at the corner (12, 0); a zero-alpha point's depth alone is empty.
+        values[(4 * w + 5) * ns + 3].c[1] = 0.25;
+        values[(0 * w + 12) * ns].a = -1.0;
+        values[(8 * w) * ns].z = 1.0;
+        let (mut rows, mut needed) = (Vec::new(), Vec::new());
+        for (mx, my) in [(1usize, 1usize), (2, 1), (0, 0)] {
+            needed_sources(&values, (w, h, ns), (mx, my), &mut rows, &mut needed);
+            for y in 0..h {
+                for x in 0..w {
+                    let near = |(lx, ly): (usize, usize)| x.abs_diff(lx) <= 2 * mx && y.abs_diff(ly) <= 2 * my;
+                    assert_eq!(needed[y * w + x], near((5, 4)) || near((12, 0)), "({x}, {y}) reach ({mx}, {my})");
+                }
+            }
+        }
+    }
+}
+
 /// Deterministic jitter in [0, 1) from integer coordinates.
 #[inline]
 #[cfg(test)]
@@ -748,6 +775,10 @@ struct Scratch {
     wy: Vec<f32>,
     filter_sums: Vec<[f32; 8]>,
     filter_block: Vec<[f32; 8]>,
+    /// Per pixel of the region: whether the filter takes its samples (see
+    /// [`needed_sources`]), and scratch for finding it.
+    needed: Vec<bool>,
+    live_rows: Vec<bool>,
 }
 
 impl Scratch {
@@ -3110,6 +3141,8 @@ fn render_bucket<'s>(
         let mut sums = std::mem::take(&mut buf.filter_sums);
         refill(&mut sums, tw * th, [0.0f32; 8]);
         let (tx0, tx1, ty0, ty1) = (px0 as i64, px1 as i64, py0 as i64, py1 as i64);
+        let mut needed = std::mem::take(&mut buf.needed);
+        needed_sources(&values, (s.w, s.h, ns), (mx as usize, my as usize), &mut buf.live_rows, &mut needed);
         // The rows and columns of pixels around a source pixel that lie in
         // the tile.
         let within = |q: i64, m: i64, k: usize, lo: i64, hi: i64| (lo - (q - m)).clamp(0, k as i64) as usize..(hi - (q - m)).clamp(0, k as i64) as usize;
@@ -3117,7 +3150,7 @@ fn render_bucket<'s>(
             let dys = within(qy, my, ky, ty0, ty1);
             for qx in s.x0..s.x0 + s.w as i64 {
                 let dxs = within(qx, mx, kx, tx0, tx1);
-                if dxs.is_empty() || dys.is_empty() {
+                if dxs.is_empty() || dys.is_empty() || !needed[(qy - s.y0) as usize * s.w + (qx - s.x0) as usize] {
                     continue;
                 }
                 let i0 = s.index(qx, qy, 0);
@@ -3184,7 +3217,7 @@ fn render_bucket<'s>(
                 zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
             }
         }
-        (buf.wx, buf.wy, buf.filter_sums, buf.filter_block) = (fxs, fys, sums, block);
+        (buf.wx, buf.wy, buf.filter_sums, buf.filter_block, buf.needed) = (fxs, fys, sums, block, needed);
     } else {
         filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
@@ -3199,6 +3232,37 @@ fn render_bucket<'s>(
     buf.values = values;
     *scratch = buf;
     (rgba, zs)
+}
+
+/// Which pixels of a region of `w` x `h` pixels of `ns` samples (`values`,
+/// pixel by pixel) the filter, reaching `mx` and `my` pixels around each,
+/// must take: those within `2 mx`, `2 my` of a pixel with a sample of some
+/// colour or alpha. The others reach only pixels whose every source is
+/// empty, and those are black (a weighted sum of zeros) whatever the
+/// weights: skipping them leaves the same values, and saves the filter on
+/// the empty parts of a frame. `rows` is scratch.
+fn needed_sources(values: &[SampleValue], (w, h, ns): (usize, usize, usize), (mx, my): (usize, usize), rows: &mut Vec<bool>, needed: &mut Vec<bool>) {
+    let live = |p: usize| values[p * ns..(p + 1) * ns].iter().any(|v| v.a != 0.0 || v.c.iter().any(|&c| c != 0.0));
+    // Live pixels within 2 mx along the row, then within 2 my of those
+    // along the column.
+    refill(rows, w * h, false);
+    for y in 0..h {
+        for x in 0..w {
+            if live(y * w + x) {
+                rows[y * w + x.saturating_sub(2 * mx)..y * w + (x + 2 * mx + 1).min(w)].fill(true);
+            }
+        }
+    }
+    refill(needed, w * h, false);
+    for y in 0..h {
+        for x in 0..w {
+            if rows[y * w + x] {
+                for yy in y.saturating_sub(2 * my)..(y + 2 * my + 1).min(h) {
+                    needed[yy * w + x] = true;
+                }
+            }
+        }
+    }
 }
 
 /// The weighted sums the samples of source pixel (`qx`, `qy`) (at most
