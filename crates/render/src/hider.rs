@@ -475,7 +475,7 @@ mod needed_sources_tests {
         // One sample of some colour (no alpha) at (5, 4), one of some alpha
         // at the corner (12, 0); a zero-alpha point's depth alone is empty.
         values[(4 * w + 5) * ns + 3].c[1] = 0.25;
-        values[(0 * w + 12) * ns].a = -1.0;
+        values[12 * ns].a = -1.0;
         values[(8 * w) * ns].z = 1.0;
         let (mut rows, mut needed) = (Vec::new(), Vec::new());
         for (mx, my) in [(1usize, 1usize), (2, 1), (0, 0)] {
