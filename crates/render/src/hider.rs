@@ -2085,10 +2085,16 @@ impl<'a> BucketState<'a> {
             *f *= if i > j { clear } else { 1.0 };
         }
         l.all *= clear;
+        // `all` has every factor of each `front[i]` and more (each in 0..=1,
+        // and rounding is monotone): it is at most each of them, so while
+        // it is above the cut no slab is hidden.
+        let cut = self.layers_cut;
+        if l.all > cut {
+            return;
+        }
         // The products only fall from slab to slab (each factor is in
         // 0..=1): the slabs not yet hidden come first, and the count of
         // them is the first hidden one.
-        let cut = self.layers_cut;
         let open = l.front.iter().map(|&f| u32::from(f > cut)).sum::<u32>();
         let hide = if open < SLABS as u32 {
             Some(l.origin + open)
