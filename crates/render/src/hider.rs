@@ -1359,42 +1359,50 @@ impl<'a> BucketState<'a> {
             // then each pixel's by depth and arrival: only the order within
             // a pixel matters, and a pixel holds a few of a bin's points.
             // (`gids`: each point's place in the store, by arrival.)
-            buf.keys.clear();
-            buf.next.clear();
+            // (The scratch arrays are sized to the bin first and written
+            // through slices: no capacity test per point.)
+            let n = bin.len;
             let mut touched = std::mem::take(&mut buf.touched);
             touched.clear();
-            buf.zkeys.clear();
-            buf.gids.clear();
+            let (mut zkeys, mut gids, mut next) = (std::mem::take(&mut buf.zkeys), std::mem::take(&mut buf.gids), std::mem::take(&mut buf.next));
+            refill(&mut zkeys, n, 0);
+            refill(&mut gids, n, 0);
+            refill(&mut next, n, 0);
+            let pix_head = &mut buf.pix_head[..];
             for (c, &chunk) in bin.chunks.iter().enumerate() {
-                let first = chunk as usize * CHUNK;
-                for gi in first..first + CHUNK.min(bin.len - c * CHUNK) {
-                    let i = buf.gids.len();
-                    let h = &buf.store[gi];
+                let (first, lo) = (chunk as usize * CHUNK, c * CHUNK);
+                let m = CHUNK.min(n - lo);
+                let hits = buf.store[first..first + m].iter();
+                let out = zkeys[lo..lo + m].iter_mut().zip(gids[lo..lo + m].iter_mut().zip(&mut next[lo..lo + m]));
+                for (k, (h, (zk, (gid, nx)))) in hits.zip(out).enumerate() {
                     let p = h.pixel as usize;
-                    buf.zkeys.push(depth_key(h.z));
-                    buf.gids.push(gi as u32);
-                    let head = buf.pix_head[p];
+                    *zk = depth_key(h.z);
+                    *gid = (first + k) as u32;
+                    let head = std::mem::replace(&mut pix_head[p], (lo + k) as u32);
                     if head == u32::MAX {
                         touched.push(p as u32);
                     }
-                    buf.next.push(head);
-                    buf.pix_head[p] = i as u32;
+                    *nx = head;
                 }
             }
-            let gids = std::mem::take(&mut buf.gids);
             let at = |i: usize| gids[i] as usize;
+            let mut keys = std::mem::take(&mut buf.keys);
+            refill(&mut keys, n, 0);
+            let mut w = 0;
             for &p in &touched {
-                let start = buf.keys.len();
-                let mut i = std::mem::replace(&mut buf.pix_head[p as usize], u32::MAX);
+                let start = w;
+                let mut i = std::mem::replace(&mut pix_head[p as usize], u32::MAX);
                 while i != u32::MAX {
-                    let z = buf.zkeys[i as usize];
-                    buf.keys.push((u64::from(z) << 32) | u64::from(i));
-                    i = buf.next[i as usize];
+                    let z = zkeys[i as usize];
+                    keys[w] = (u64::from(z) << 32) | u64::from(i);
+                    w += 1;
+                    i = next[i as usize];
                 }
-                if buf.keys.len() - start > 1 {
-                    buf.keys[start..].sort_unstable();
+                if w - start > 1 {
+                    keys[start..w].sort_unstable();
                 }
             }
+            (buf.zkeys, buf.next, buf.keys) = (zkeys, next, keys);
             buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
             let keys = std::mem::take(&mut buf.keys);
