@@ -1402,10 +1402,9 @@ impl<'a> BucketState<'a> {
                     keys[start..w].sort_unstable();
                 }
             }
-            (buf.zkeys, buf.next, buf.keys) = (zkeys, next, keys);
+            (buf.zkeys, buf.next) = (zkeys, next);
             buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
-            let keys = std::mem::take(&mut buf.keys);
             for (j, &k) in keys.iter().enumerate() {
                 // The point eight ahead fetched early, and for the point
                 // four ahead (which has arrived by now) its pixel's run,
