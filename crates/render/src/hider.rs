@@ -3252,8 +3252,10 @@ fn render_bucket<'s>(
 /// must take: those within `2 mx`, `2 my` of a pixel with a sample of some
 /// colour or alpha. The others reach only pixels whose every source is
 /// empty, and those are black (a weighted sum of zeros) whatever the
-/// weights: skipping them leaves the same values, and saves the filter on
-/// the empty parts of a frame. `rows` is scratch.
+/// weights: skipping them leaves the same values (as +0, where a negative
+/// sum of weights would have made -0), and saves the filter on the empty
+/// parts of a frame. (Only the separable filters' path skips them.)
+/// `rows` is scratch.
 fn needed_sources(values: &[SampleValue], (w, h, ns): (usize, usize, usize), (mx, my): (usize, usize), rows: &mut Vec<bool>, needed: &mut Vec<bool>) {
     let live = |p: usize| values[p * ns..(p + 1) * ns].iter().any(|v| v.a != 0.0 || v.c.iter().any(|&c| c != 0.0));
     // Live pixels within 2 mx along the row, then within 2 my of those
