@@ -101,7 +101,17 @@ def main() -> None:
     ap.add_argument("--stars", type=int, default=14000)
     ap.add_argument("--large", action="store_true", help="also render 140000 stars")
     ap.add_argument("--no-mitsuba", action="store_true")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        metavar="N",
+        help="render the main frame N times and report min / median / max wall "
+        "(the median is the one compared); for a host whose load changes",
+    )
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error("--repeat takes a positive count")
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         cores = os.cpu_count()
@@ -109,13 +119,25 @@ def main() -> None:
         scales = [args.stars // 10, args.stars] + ([args.stars * 10] if args.large else [])
         rows = []
         for n in scales:
-            dt, rss, st = lichtspiel(n, d)
+            runs = sorted(
+                (lichtspiel(n, d) for _ in range(args.repeat if n == args.stars else 1)),
+                key=lambda r: r[0],
+            )
+            # The median run (the upper one of an even count) stands for them.
+            walls = [r[0] for r in runs]
+            dt, st = runs[len(runs) // 2][0], runs[len(runs) // 2][2]
+            rss = max(r[1] for r in runs)
             rows.append((n, dt, rss))
             print(
                 f"  {n:7d} stars: {dt:7.2f} s wall (render {st['seconds']:.2f} s), peak RSS "
                 f"{rss:6.0f} MiB, {int(st['micropolygons'])} micropolygons, "
                 f"{int(st['visible_points'])} visible points"
             )
+            if len(runs) > 1:
+                print(
+                    f"           {len(runs)} runs: min {walls[0]:.2f} s, median {dt:.2f} s, "
+                    f"max {walls[-1]:.2f} s"
+                )
         for (n0, t0, m0), (n1, t1, m1) in itertools.pairwise(rows):
             print(
                 f"  {n0} -> {n1} stars: time x{t1 / t0:.1f}, memory x{m1 / m0:.1f} "
