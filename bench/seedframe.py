@@ -77,9 +77,15 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "variant": variant}))
 """
 
 
-def lichtspiel(n: int, d: Path) -> tuple[float, float, dict[str, float]]:
+def lichtspiel(n: int, d: Path, repeat: int = 1) -> list[tuple[float, float, dict[str, float]]]:
+    """Writes the frame of `n` stars and renders it `repeat` times: (wall,
+    peak RSS, statistics) per run, fastest first."""
     rib = d / f"seed{n}.rib"
     seedscene.write_frame(rib, n)
+    return sorted((render_once(rib) for _ in range(repeat)), key=lambda r: r[0])
+
+
+def render_once(rib: Path) -> tuple[float, float, dict[str, float]]:
     dt, rss, out = timed([sys.executable, "-c", RENDER, str(rib)])
     info = json.loads(out)
     if info["errors"]:
@@ -119,13 +125,9 @@ def main() -> None:
         scales = [args.stars // 10, args.stars] + ([args.stars * 10] if args.large else [])
         rows = []
         for n in scales:
-            runs = sorted(
-                (lichtspiel(n, d) for _ in range(args.repeat if n == args.stars else 1)),
-                key=lambda r: r[0],
-            )
+            runs = lichtspiel(n, d, args.repeat if n == args.stars else 1)
             # The median run (the upper one of an even count) stands for them.
-            walls = [r[0] for r in runs]
-            dt, st = runs[len(runs) // 2][0], runs[len(runs) // 2][2]
+            dt, _, st = runs[len(runs) // 2]
             rss = max(r[1] for r in runs)
             rows.append((n, dt, rss))
             print(
@@ -135,8 +137,8 @@ def main() -> None:
             )
             if len(runs) > 1:
                 print(
-                    f"           {len(runs)} runs: min {walls[0]:.2f} s, median {dt:.2f} s, "
-                    f"max {walls[-1]:.2f} s"
+                    f"           {len(runs)} runs: min {runs[0][0]:.2f} s, median {dt:.2f} s, "
+                    f"max {runs[-1][0]:.2f} s"
                 )
         for (n0, t0, m0), (n1, t1, m1) in itertools.pairwise(rows):
             print(
