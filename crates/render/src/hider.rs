@@ -1126,8 +1126,16 @@ const SLAB_INDEX: [i32; SLABS] = {
 /// [`SLABS`] slabs from `origin` on (farther ones are not counted): `front[i]`
 /// is the product over the layers in slabs before `origin + i`, `all` over
 /// all of them.
+///
+/// Until their product falls to [`LAYER_GATE`] — most pixels of faint
+/// glows never get there, and no slab can be hidden before — only the
+/// product (`pre`) and the farthest slab (`far`) are kept: no slabs to move
+/// and multiply per layer. Then the slabs start from what those two bound
+/// (see [`BucketState::count_layer`]); `far` is `u32::MAX` from then on.
 #[derive(Clone, Copy)]
 struct Layers {
+    pre: f32,
+    far: u32,
     origin: u32,
     all: f32,
     front: [f32; SLABS],
@@ -1135,9 +1143,13 @@ struct Layers {
 
 impl Default for Layers {
     fn default() -> Self {
-        Layers { origin: 0, all: 1.0, front: [1.0; SLABS] }
+        Layers { pre: 1.0, far: 0, origin: 0, all: 1.0, front: [1.0; SLABS] }
     }
 }
+
+/// The product of a pixel's layers above which they are counted without
+/// their slabs (see [`Layers`]); at least the cut itself is used.
+const LAYER_GATE: f32 = 0.5;
 
 /// The layer a grid leaves in a pixel, until the grid is done: the grid's
 /// serial, the bin of its farthest point there and the most transmittance
@@ -2075,27 +2087,49 @@ impl<'a> BucketState<'a> {
     #[inline(always)]
     fn count_layer(&mut self, pixel: usize, b: usize, clear: f32) {
         let l = &mut self.buf.layers[pixel];
-        // The window moves on with the cursor (the slabs it passed are
-        // before every slab to come).
         let now = (self.bins.cursor >> SLAB_SHIFT) as u32;
-        if l.origin < now {
-            let d = ((now - l.origin) as usize).min(SLABS);
-            l.front.copy_within(d.., 0);
-            l.front[SLABS - d..].fill(l.all);
+        let slab = (b >> SLAB_SHIFT) as u32;
+        let cut = self.layers_cut;
+        if l.far != u32::MAX {
+            // Not yet by slabs. While the product of every layer is above
+            // the cut, so is that of any of them: nothing is hidden.
+            l.pre *= clear;
+            l.far = l.far.max(slab);
+            if l.pre > LAYER_GATE.max(cut) {
+                return;
+            }
+            // By slabs from here on, starting from the window at the
+            // cursor: the slabs after `far` have every layer so far in
+            // front, the others none that can be told (a bound all the
+            // same: fewer factors in 0..=1). `all` is over the window's
+            // slabs, so it takes them only if they all lie in it.
             l.origin = now;
+            for (f, i) in l.front.iter_mut().zip(0u32..) {
+                *f = if now + i > l.far { l.pre } else { 1.0 };
+            }
+            l.all = if l.far < now + SLABS as u32 { l.pre } else { 1.0 };
+            l.far = u32::MAX;
+        } else {
+            // The window moves on with the cursor (the slabs it passed are
+            // before every slab to come).
+            if l.origin < now {
+                let d = ((now - l.origin) as usize).min(SLABS);
+                l.front.copy_within(d.., 0);
+                l.front[SLABS - d..].fill(l.all);
+                l.origin = now;
+            }
+            let Some(j) = slab.checked_sub(l.origin).map(|j| j as usize).filter(|&j| j < SLABS) else { return };
+            // Every slab behind this one has the layer in front (vector
+            // code: a select and a product per lane).
+            let j = j as i32;
+            for (f, i) in l.front.iter_mut().zip(SLAB_INDEX) {
+                *f *= if i > j { clear } else { 1.0 };
+            }
+            l.all *= clear;
         }
-        let Some(j) = ((b >> SLAB_SHIFT) as u32).checked_sub(l.origin).map(|j| j as usize).filter(|&j| j < SLABS) else { return };
-        // Every slab behind this one has the layer in front (vector code:
-        // a select and a product per lane).
-        let j = j as i32;
-        for (f, i) in l.front.iter_mut().zip(SLAB_INDEX) {
-            *f *= if i > j { clear } else { 1.0 };
-        }
-        l.all *= clear;
         // `all` has every factor of each `front[i]` and more (each in 0..=1,
         // and rounding is monotone): it is at most each of them, so while
         // it is above the cut no slab is hidden.
-        let cut = self.layers_cut;
         if l.all > cut {
             return;
         }
