@@ -543,6 +543,10 @@ struct Samples {
 const LANES: usize = 16;
 
 impl Samples {
+    /// (Inlined into the bucket's loop, whose AVX2 copy vectorizes the
+    /// hash's 32-bit products: the x86-64 baseline has no such
+    /// instruction.)
+    #[inline(always)]
     fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
         let ns = xs * ys;
         let mut s = Samples {
