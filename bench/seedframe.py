@@ -30,7 +30,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 import seedscene
-from benchutil import timed
+from benchutil import timed, timed_cpu
 
 RENDER = (
     "import sys, json; from lichtspiel import render; "
@@ -77,20 +77,22 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "variant": variant}))
 """
 
 
-def lichtspiel(n: int, d: Path, repeat: int = 1) -> list[tuple[float, float, dict[str, float]]]:
+def lichtspiel(
+    n: int, d: Path, repeat: int = 1
+) -> list[tuple[float, float, float, dict[str, float]]]:
     """Writes the frame of `n` stars and renders it `repeat` times: (wall,
-    peak RSS, statistics) per run, fastest first."""
+    peak RSS, CPU seconds, statistics) per run, fastest first."""
     rib = d / f"seed{n}.rib"
     seedscene.write_frame(rib, n)
     return sorted((render_once(rib) for _ in range(repeat)), key=lambda r: r[0])
 
 
-def render_once(rib: Path) -> tuple[float, float, dict[str, float]]:
-    dt, rss, out = timed([sys.executable, "-c", RENDER, str(rib)])
+def render_once(rib: Path) -> tuple[float, float, float, dict[str, float]]:
+    dt, rss, cpu, out = timed_cpu([sys.executable, "-c", RENDER, str(rib)])
     info = json.loads(out)
     if info["errors"]:
         raise RuntimeError(f"lichtspiel reported errors: {info['errors']}")
-    return dt, rss, info["stats"]
+    return dt, rss, cpu, info["stats"]
 
 
 def mitsuba_variant() -> tuple[str, dict[str, str]]:
@@ -127,7 +129,7 @@ def main() -> None:
         for n in scales:
             runs = lichtspiel(n, d, args.repeat if n == args.stars else 1)
             # The median run (the upper one of an even count) stands for them.
-            dt, _, st = runs[len(runs) // 2]
+            dt, _, _, st = runs[len(runs) // 2]
             rss = max(r[1] for r in runs)
             rows.append((n, dt, rss))
             print(
@@ -136,9 +138,12 @@ def main() -> None:
                 f"{int(st['visible_points'])} visible points"
             )
             if len(runs) > 1:
+                cpu = sorted(r[2] for r in runs)[len(runs) // 2]
                 print(
                     f"           {len(runs)} runs: min {runs[0][0]:.2f} s, median {dt:.2f} s, "
-                    f"max {runs[-1][0]:.2f} s"
+                    f"max {runs[-1][0]:.2f} s; median CPU {cpu:.2f} s (all threads, "
+                    f"{cpu / (cores or 1):.2f} s per core); load average now "
+                    f"{os.getloadavg()[0]:.1f}"
                 )
         for (n0, t0, m0), (n1, t1, m1) in itertools.pairwise(rows):
             print(
