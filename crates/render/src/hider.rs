@@ -740,6 +740,7 @@ struct Scratch {
     /// (infinity until they do); and the layer the grid being sampled
     /// leaves in it, counted when the grid is done (see
     /// [`BucketState::note_layer`]), with the pixels that have one.
+    layer_gates: Vec<LayerGate>,
     layers: Vec<Layers>,
     layers_z: Vec<f32>,
     layer_notes: Vec<LayerNote>,
@@ -747,8 +748,10 @@ struct Scratch {
     /// The nearest opaque depth over each pixel's samples: a point in
     /// front of it is hidden at none of them.
     pixel_min_z: Vec<f32>,
-    /// Per sample: what has been composited so far (front to back).
+    /// Per sample: what has been composited so far (front to back); valid
+    /// for the pixels marked in `acc_live` (see [`touch_acc`]).
     acc: Vec<Acc>,
+    acc_live: Vec<bool>,
     /// Per pixel: its pending run of points covering all its samples.
     segs: Vec<Seg>,
     /// Per pixel and group of 64 samples: those opaque enough
@@ -792,11 +795,17 @@ impl Scratch {
         refill(&mut self.opaque_z, n, f32::INFINITY);
         refill(&mut self.pixel_max_z, npix, f32::INFINITY);
         refill(&mut self.pixel_min_z, npix, f32::INFINITY);
-        refill(&mut self.layers, npix, Layers::default());
+        refill(&mut self.layer_gates, npix, LayerGate::default());
+        if self.layers.len() < npix {
+            self.layers.resize(npix, Layers::default());
+        }
         refill(&mut self.layers_z, npix, f32::INFINITY);
         refill(&mut self.layer_notes, npix, LayerNote::default());
         self.noted.clear();
-        refill(&mut self.acc, n, Acc::default());
+        if self.acc.len() < n {
+            self.acc.resize(n, Acc::default());
+        }
+        refill(&mut self.acc_live, npix, false);
         refill(&mut self.segs, npix, Seg::default());
         refill(&mut self.done, npix * ns.div_ceil(64), 0);
         refill(&mut self.merged_head, npix, u32::MAX);
@@ -969,10 +978,11 @@ impl Default for Seg {
 /// ends the run; gives whether an opaque depth changed.
 #[inline(always)]
 fn flush_seg(buf: &mut Scratch, p: usize, ns: usize, limit: &[f32; 4]) -> bool {
-    let seg = &mut buf.segs[p];
-    if !seg.active {
+    if !buf.segs[p].active {
         return false;
     }
+    touch_acc(buf, p, ns);
+    let seg = &mut buf.segs[p];
     let full = u64::MAX >> (64 - ns);
     let base = p * ns;
     let mut m = full & !buf.done[p];
@@ -1004,10 +1014,26 @@ fn flush_seg(buf: &mut Scratch, p: usize, ns: usize, limit: &[f32; 4]) -> bool {
     opaque
 }
 
+/// Readies pixel `p`'s sample accumulators for compositing: they are set
+/// to nothing composited when the bucket first composites into them, not
+/// when it starts, so that they are written once, just before they are
+/// used (they outgrow the caches: clearing them all first costs a pass
+/// over them that the first composite then repeats).
+#[inline(always)]
+fn touch_acc(buf: &mut Scratch, p: usize, ns: usize) {
+    if !buf.acc_live[p] {
+        buf.acc[p * ns..(p + 1) * ns].fill(Acc::default());
+        buf.acc_live[p] = true;
+    }
+}
+
 /// Per channel, the least transmittance of pixel `p`'s samples not yet
 /// opaque enough (`ns <= 64`).
 #[inline(always)]
 fn live_tmin(buf: &Scratch, p: usize, ns: usize) -> [f32; 4] {
+    if !buf.acc_live[p] {
+        return Acc::default().trans;
+    }
     let full = u64::MAX >> (64 - ns);
     let mut m = full & !buf.done[p];
     let mut tmin = [f32::INFINITY; 4];
@@ -1136,18 +1162,28 @@ const SLAB_INDEX: [i32; SLABS] = {
 /// product (`pre`) and the farthest slab (`far`) are kept: no slabs to move
 /// and multiply per layer. Then the slabs start from what those two bound
 /// (see [`BucketState::count_layer`]); `far` is `u32::MAX` from then on.
-#[derive(Clone, Copy)]
+///
+/// `pre` and `far` are kept apart from the slabs ([`LayerGate`]): most
+/// pixels never leave them, and a layer counted there touches eight bytes
+/// of the pixel, not the eighty of its slabs. The slabs are set whole when
+/// a pixel starts them, so they need no clearing per bucket.
+#[derive(Clone, Copy, Default)]
 struct Layers {
-    pre: f32,
-    far: u32,
     origin: u32,
     all: f32,
     front: [f32; SLABS],
 }
 
-impl Default for Layers {
+/// The part of a pixel's [`Layers`] before it counts by slabs.
+#[derive(Clone, Copy)]
+struct LayerGate {
+    pre: f32,
+    far: u32,
+}
+
+impl Default for LayerGate {
     fn default() -> Self {
-        Layers { pre: 1.0, far: 0, origin: 0, all: 1.0, front: [1.0; SLABS] }
+        LayerGate { pre: 1.0, far: 0 }
     }
 }
 
@@ -1485,6 +1521,7 @@ impl<'a> BucketState<'a> {
                 let mut all_took = m == full & !buf.done[g];
                 let mut newly_done = false;
                 let mut tmin = if runs { buf.segs[p].tmin } else { [0.0; 4] };
+                touch_acc(buf, p, ns);
                 while m != 0 {
                     let bit = m.trailing_zeros() as usize;
                     m &= m - 1;
@@ -1542,16 +1579,26 @@ impl<'a> BucketState<'a> {
         [1.0 - t[0], 1.0 - t[1], 1.0 - t[2], f32::INFINITY]
     }
 
-    /// Ends every pixel's pending run of points ([`Seg`]) once the last bin
-    /// is composited.
-    fn end_runs(&mut self) {
+    /// Once the last bin is composited: ends every pixel's pending run of
+    /// points ([`Seg`]) and gives the samples' values into `values` (by
+    /// sample index), pixel by pixel, while the pixel's accumulators are
+    /// in the cache.
+    fn finish(&mut self, values: &mut Vec<SampleValue>) {
         let ns = self.samples.ns;
-        if ns > 64 {
-            return;
-        }
         let limit = self.trans_limit();
-        for p in 0..self.samples.w * self.samples.h {
-            flush_seg(&mut self.buf, p, ns, &limit);
+        let npix = self.samples.w * self.samples.h;
+        let none = SampleValue::of(&Acc::default());
+        values.clear();
+        values.reserve(npix * ns);
+        for p in 0..npix {
+            if ns <= 64 {
+                flush_seg(&mut self.buf, p, ns, &limit);
+            }
+            if self.buf.acc_live[p] {
+                values.extend(self.buf.acc[p * ns..(p + 1) * ns].iter().map(SampleValue::of));
+            } else {
+                values.extend(std::iter::repeat_n(none, ns));
+            }
         }
     }
 
@@ -2090,16 +2137,16 @@ impl<'a> BucketState<'a> {
     /// rounding of the products.
     #[inline(always)]
     fn count_layer(&mut self, pixel: usize, b: usize, clear: f32) {
-        let l = &mut self.buf.layers[pixel];
+        let g = &mut self.buf.layer_gates[pixel];
         let now = (self.bins.cursor >> SLAB_SHIFT) as u32;
         let slab = (b >> SLAB_SHIFT) as u32;
         let cut = self.layers_cut;
-        if l.far != u32::MAX {
+        let l = if g.far != u32::MAX {
             // Not yet by slabs. While the product of every layer is above
             // the cut, so is that of any of them: nothing is hidden.
-            l.pre *= clear;
-            l.far = l.far.max(slab);
-            if l.pre > LAYER_GATE.max(cut) {
+            g.pre *= clear;
+            g.far = g.far.max(slab);
+            if g.pre > LAYER_GATE.max(cut) {
                 return;
             }
             // By slabs from here on, starting from the window at the
@@ -2107,13 +2154,16 @@ impl<'a> BucketState<'a> {
             // front, the others none that can be told (a bound all the
             // same: fewer factors in 0..=1). `all` is over the window's
             // slabs, so it takes them only if they all lie in it.
+            let l = &mut self.buf.layers[pixel];
             l.origin = now;
             for (f, i) in l.front.iter_mut().zip(0u32..) {
-                *f = if now + i > l.far { l.pre } else { 1.0 };
+                *f = if now + i > g.far { g.pre } else { 1.0 };
             }
-            l.all = if l.far < now + SLABS as u32 { l.pre } else { 1.0 };
-            l.far = u32::MAX;
+            l.all = if g.far < now + SLABS as u32 { g.pre } else { 1.0 };
+            g.far = u32::MAX;
+            l
         } else {
+            let l = &mut self.buf.layers[pixel];
             // The window moves on with the cursor (the slabs it passed are
             // before every slab to come).
             if l.origin < now {
@@ -2130,7 +2180,8 @@ impl<'a> BucketState<'a> {
                 *f *= if i > j { clear } else { 1.0 };
             }
             l.all *= clear;
-        }
+            l
+        };
         // `all` has every factor of each `front[i]` and more (each in 0..=1,
         // and rounding is monotone): it is at most each of them, so while
         // it is above the cut no slab is hidden.
@@ -2961,6 +3012,12 @@ struct SampleValue {
 }
 
 impl SampleValue {
+    /// A sample's value from its accumulator.
+    #[inline(always)]
+    fn of(a: &Acc) -> Self {
+        SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }
+    }
+
     /// One vector for the filter: colour, alpha and the weight itself
     /// (times 1) in eight lanes.
     #[inline(always)]
@@ -3153,7 +3210,8 @@ fn render_bucket<'s>(
     };
     st.process_all(prims);
     st.composite_upto(st.bins.n);
-    st.end_runs();
+    let mut values = std::mem::take(&mut st.buf.values);
+    st.finish(&mut values);
     stats.visible_points.fetch_add(st.points, Ordering::Relaxed);
     stats.max_bucket_points.fetch_max(st.points, Ordering::Relaxed);
     // Every bin is empty now; the store serves the next bucket whole. (Cut
@@ -3164,9 +3222,6 @@ fn render_bucket<'s>(
     st.buf.free.clear();
     st.buf.free.extend(0..(st.buf.store.len() / CHUNK) as u32);
     let mut buf = st.buf;
-    let mut values = std::mem::take(&mut buf.values);
-    values.clear();
-    values.extend(buf.acc.iter().map(|a| SampleValue { c: [a.c[0], a.c[1], a.c[2]], a: (a.a[0] + a.a[1] + a.a[2]) / 3.0, z: a.z }));
 
     // Filter the samples into the bucket's pixels.
     let s = &st.samples;
