@@ -322,27 +322,47 @@ fn transform_planes(m: &Mat4, v: &mut V3s, point: bool) {
     }
 }
 
-/// A visible point: what one micropolygon leaves in one pixel.
+/// A visible point: what one micropolygon leaves in one pixel. What the
+/// points of one micropolygon share (its colour, opacity, depth range...)
+/// is one [`Rec`] that they all name: a point is 24 bytes, not 56. A
+/// bucket's points wait to be composited in depth order, tens of MB of
+/// them where glows crowd, and are read back from memory: their size is
+/// most of that traffic.
 #[derive(Clone, Copy, Debug, Default)]
 struct Hit {
     /// The pixel (its index in the bucket's sample region).
     pixel: u32,
-    /// Which primitive the point belongs to (its index in the bucket's
-    /// primitive list; compared only for equality).
-    prim: u32,
+    z: f32,
     /// The pixel's samples it covers: bit `b` is sample `64 * group + b`.
     mask: u64,
+    /// Its [`Rec`] (an index into the bucket's records).
+    rec: u32,
     group: u8,
-    matte: bool,
-    /// The screen winding of its micropolygons (see [`Merged`]).
-    front: bool,
-    z: f32,
+}
+
+/// What a visible point takes from its micropolygon (or, for a point that
+/// merges several, from all of them): shared by the points of a
+/// micropolygon of flat colour, one per point otherwise.
+#[derive(Clone, Copy, Debug, Default)]
+struct Rec {
+    /// The primitive and the screen winding of its micropolygons (see
+    /// [`Merged`]): `prim << 1 | front`, the primitive's index in the
+    /// bucket's list (compared only for equality; far fewer than 2^31).
+    side: u32,
     /// The depth range of its micropolygons.
     zlo: f32,
     zhi: f32,
     c: [f32; 3],
     o: [f32; 3],
+    matte: bool,
 }
+
+/// Records per chunk of a bucket's records: a chunk is reused once the
+/// bins of all the points naming its records are composited.
+const REC_CHUNK: usize = 64;
+
+/// No record yet (see [`BucketState::add_frag`]).
+const NO_REC: u32 = u32::MAX;
 
 /// An integer that orders like the depth `z` (IEEE-754 bits, with the sign
 /// handled), for sorting.
@@ -719,6 +739,17 @@ struct Scratch {
     store: Vec<Hit>,
     /// Chunks of `store` free for reuse.
     free: Vec<u32>,
+    /// The points' records, in chunks of [`REC_CHUNK`] (see
+    /// [`Scratch::push_rec`]): the chunks filled, in order, each with the
+    /// farthest bin of a point naming one of its records; those free for
+    /// reuse; the chunk being filled, its records so far and its farthest
+    /// bin.
+    recs: Vec<Rec>,
+    rec_filled: std::collections::VecDeque<(u32, u32)>,
+    rec_free: Vec<u32>,
+    rec_chunk: u32,
+    rec_fill: usize,
+    rec_bin: u32,
     /// Scratch for sorting a bin's points: their keys (depth, arrival),
     /// pixel by pixel; per pixel the last of its points (`u32::MAX` when
     /// none) with `next` chaining them, and the pixels they reach.
@@ -811,6 +842,52 @@ impl Scratch {
         refill(&mut self.merged_head, npix, u32::MAX);
         refill(&mut self.pix_head, npix, u32::MAX);
         refill(&mut self.outline, npix, 0);
+        self.free_recs();
+    }
+}
+
+impl Scratch {
+    /// Stores a record, gives its index. The points stored name a record
+    /// of the chunk being filled (see [`BucketState::add_frag`]): its
+    /// farthest bin is known when it is left, and it is free once the bins
+    /// before `cursor` (those composited) hold it. Chunks are freed in the
+    /// order they were filled, which keeps a few longer than needed and
+    /// costs nothing per point.
+    #[inline(always)]
+    fn push_rec(&mut self, rec: &Rec, cursor: usize) -> u32 {
+        if self.rec_fill == REC_CHUNK || self.rec_chunk == NO_REC {
+            if self.rec_chunk != NO_REC {
+                self.rec_filled.push_back((self.rec_chunk, self.rec_bin));
+            }
+            while let Some(&(c, bin)) = self.rec_filled.front() {
+                if bin as usize >= cursor {
+                    break;
+                }
+                self.rec_free.push(c);
+                self.rec_filled.pop_front();
+            }
+            self.rec_chunk = self.rec_free.pop().unwrap_or_else(|| {
+                let n = self.recs.len() / REC_CHUNK;
+                self.recs.resize((n + 1) * REC_CHUNK, Rec::default());
+                n as u32
+            });
+            self.rec_fill = 0;
+            self.rec_bin = 0;
+        }
+        let id = self.rec_chunk as usize * REC_CHUNK + self.rec_fill;
+        self.recs[id] = *rec;
+        self.rec_fill += 1;
+        id as u32
+    }
+
+    /// Every record free (once every point is composited).
+    fn free_recs(&mut self) {
+        self.rec_filled.clear();
+        self.rec_free.clear();
+        self.rec_free.extend((0..(self.recs.len() / REC_CHUNK) as u32).rev());
+        self.rec_chunk = NO_REC;
+        self.rec_fill = 0;
+        self.rec_bin = 0;
     }
 }
 
@@ -878,13 +955,8 @@ impl Last {
     const NONE: Last = Last { side: u32::MAX, zlo: f32::INFINITY, zhi: f32::NEG_INFINITY };
 
     #[inline(always)]
-    fn side(h: &Hit) -> u32 {
-        h.prim << 1 | u32::from(h.front)
-    }
-
-    #[inline(always)]
-    fn of(h: &Hit) -> Last {
-        Last { side: Self::side(h), zlo: h.zlo, zhi: h.zhi }
+    fn of(h: &Rec) -> Last {
+        Last { side: h.side, zlo: h.zlo, zhi: h.zhi }
     }
 
     /// Whether `h` repeats this point: of the same primitive, of the same
@@ -892,8 +964,8 @@ impl Last {
     /// is the overlap of neighbouring micropolygons (two grids' along the
     /// edge they share, or two that both hold a pixel's centre).
     #[inline(always)]
-    fn repeated_by(&self, h: &Hit) -> bool {
-        Self::side(h) == self.side && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), meet_eps(h.zhi))
+    fn repeated_by(&self, h: &Rec) -> bool {
+        h.side == self.side && ranges_meet((h.zlo, h.zhi), (self.zlo, self.zhi), meet_eps(h.zhi))
     }
 }
 
@@ -1468,12 +1540,14 @@ impl<'a> BucketState<'a> {
                 }
                 if let Some(&ahead) = keys.get(j + 4) {
                     let a = &buf.store[at(ahead as u32 as usize)];
+                    prefetch(&buf.recs[a.rec as usize]);
                     prefetch(&buf.segs[a.pixel as usize]);
                     if !runs || a.mask != full {
                         prefetch(&buf.acc[a.pixel as usize * ns]);
                     }
                 }
                 let h = buf.store[at(k as u32 as usize)];
+                let r = buf.recs[h.rec as usize];
                 if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
                     update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
                     opaque_pixel = u32::MAX;
@@ -1486,23 +1560,23 @@ impl<'a> BucketState<'a> {
                 if m == 0 {
                     continue;
                 }
-                let colour = [h.c[0], h.c[1], h.c[2], 0.0];
-                let alpha = if h.matte { [0.0; 4] } else { [h.o[0], h.o[1], h.o[2], 0.0] };
-                let clear = [1.0 - h.o[0], 1.0 - h.o[1], 1.0 - h.o[2], 1.0];
+                let colour = [r.c[0], r.c[1], r.c[2], 0.0];
+                let alpha = if r.matte { [0.0; 4] } else { [r.o[0], r.o[1], r.o[2], 0.0] };
+                let clear = [1.0 - r.o[0], 1.0 - r.o[1], 1.0 - r.o[2], 1.0];
                 if runs {
                     let seg = &mut buf.segs[p];
                     if h.mask == full && (seg.active || seg.uniform) {
                         // The point covers the pixel, and every live sample
                         // last took the same point: the duplicate test is
                         // the pixel's, and the point joins the run.
-                        if seg.last.repeated_by(&h) {
+                        if seg.last.repeated_by(&r) {
                             continue;
                         }
                         if !seg.active {
                             (seg.active, seg.c, seg.a, seg.t, seg.zfirst) = (true, [0.0; 4], [0.0; 4], [1.0; 4], h.z);
                         }
                         composite_behind(&mut seg.c, &mut seg.a, &mut seg.t, (&colour, &alpha, &clear));
-                        (seg.last, seg.zlast) = (Last::of(&h), h.z);
+                        (seg.last, seg.zlast) = (Last::of(&r), h.z);
                         // A sample may be opaque enough now: end the run
                         // here, so that it culls what lies behind at once.
                         if (0..4).all(|k| seg.tmin[k] * seg.t[k] <= limit[k]) && flush_seg(buf, p, ns, &limit) {
@@ -1528,7 +1602,7 @@ impl<'a> BucketState<'a> {
                     let s = base + bit;
                     let acc = &mut buf.acc[s];
                     // The overlap of neighbouring micropolygons counts once.
-                    if acc.last.repeated_by(&h) {
+                    if acc.last.repeated_by(&r) {
                         all_took = false;
                         continue;
                     }
@@ -1536,7 +1610,7 @@ impl<'a> BucketState<'a> {
                         acc.z = h.z;
                     }
                     composite_behind(&mut acc.c, &mut acc.a, &mut acc.trans, (&colour, &alpha, &clear));
-                    acc.last = Last::of(&h);
+                    acc.last = Last::of(&r);
                     if (0..4).all(|k| acc.trans[k] <= limit[k]) {
                         buf.done[g] |= 1 << bit;
                         newly_done = true;
@@ -1556,7 +1630,7 @@ impl<'a> BucketState<'a> {
                     seg.tmin = tmin;
                     seg.uniform = all_took;
                     if all_took {
-                        seg.last = Last::of(&h);
+                        seg.last = Last::of(&r);
                     }
                 }
             }
@@ -2033,9 +2107,13 @@ impl<'a> BucketState<'a> {
     /// range and winding of the micropolygons it stands for). A fragment
     /// stands for up to 64 samples, so large transparent micropolygons cost
     /// one stored point per pixel instead of one per sample.
+    ///
+    /// `rec` is the point's record ([`Rec`]): `*id` names it once stored,
+    /// [`NO_REC`] until then, and a caller whose points share one passes
+    /// the same `id` for all (it is stored with the first point kept).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, (z, zlo, zhi, front): (f32, f32, f32, bool), c: Vec3, o: Vec3, matte: bool, layer: Option<f32>) {
+    fn add_frag(&mut self, pixel: usize, group: usize, mut mask: u64, z: f32, (rec, id): (&Rec, &mut u32), layer: Option<f32>) {
+        let o = rec.o;
         if z < self.camera.near || z > self.camera.far {
             return;
         }
@@ -2057,7 +2135,7 @@ impl<'a> BucketState<'a> {
             }
         }
         let t = self.settings.othreshold;
-        if o.x >= t.x && o.y >= t.y && o.z >= t.z {
+        if o[0] >= t.x && o[1] >= t.y && o[2] >= t.z {
             let mut m = mask;
             while m != 0 {
                 let b = m.trailing_zeros() as usize;
@@ -2066,9 +2144,14 @@ impl<'a> BucketState<'a> {
             }
             self.update_pixel_max(pixel);
         }
-        let c = if matte { Vec3::ZERO } else { c };
+        // (A record stored before the chunk being filled is stored again:
+        // the chunk's farthest bin must count every point naming it.)
+        if *id == NO_REC || *id as usize / REC_CHUNK != self.buf.rec_chunk as usize {
+            *id = self.buf.push_rec(rec, self.bins.cursor);
+        }
         self.points += 1;
         let b = self.bins.of(z);
+        self.buf.rec_bin = self.buf.rec_bin.max(b as u32);
         if let Some(clear) = layer {
             self.note_layer(pixel, b, clear);
         }
@@ -2084,7 +2167,14 @@ impl<'a> BucketState<'a> {
         }
         let chunk = bin.chunks[bin.len / CHUNK] as usize;
         bin.len += 1;
-        self.buf.store[chunk * CHUNK + i] = Hit { pixel: pixel as u32, prim: self.prim_id, mask, group: group as u8, matte, front, z, zlo, zhi, c: c.to_array(), o: o.to_array() };
+        self.buf.store[chunk * CHUNK + i] = Hit { pixel: pixel as u32, z, mask, rec: *id, group: group as u8 };
+    }
+
+    /// The record of points of the primitive being processed (see [`Rec`]).
+    #[inline(always)]
+    fn rec(&self, front: bool, (zlo, zhi): (f32, f32), c: Vec3, o: Vec3, matte: bool) -> Rec {
+        let c = if matte { Vec3::ZERO } else { c };
+        Rec { side: self.prim_id << 1 | u32::from(front), zlo, zhi, c: c.to_array(), o: o.to_array(), matte }
     }
 
     /// Notes a stored point of transmittance at most `clear` (see
@@ -2271,7 +2361,8 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
             let inv = 1.0 / m.n;
-            self.add_frag(m.pixel as usize, 0, m.mask, (m.z * inv, m.zlo, m.zhi, m.front), m.c * inv, m.o * inv, matte, None);
+            let rec = self.rec(m.front, (m.zlo, m.zhi), m.c * inv, m.o * inv, matte);
+            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, (&rec, &mut NO_REC.clone()), None);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
@@ -2477,6 +2568,10 @@ impl<'a> BucketState<'a> {
                 let flat_c = (col[0] + col[1] + col[2] + col[3]) * 0.25;
                 let flat_o = (opa[0] + opa[1] + opa[2] + opa[3]) * 0.25;
                 let flat_clear = layer_clear(flat_o);
+                // The record the micropolygon's points share when its
+                // colour is flat (stored with the first point kept).
+                let flat_rec = self.rec(shape.front, zr, flat_c, flat_o, matte);
+                let mut flat_id = NO_REC;
                 let (tri_a, tri_b) = (Tri::new(q[0], q[1], q[3]), Tri::new(q[0], q[3], q[2]));
                 let front = shape.front;
                 // Convex quads, and quads with two corners in one (at a
@@ -2540,8 +2635,14 @@ impl<'a> BucketState<'a> {
                                 // when its centre is on the edge two
                                 // micropolygons share: compositing counts
                                 // such a pair once), stored at once.
-                                let clear = if smooth { layer_clear(o) } else { flat_clear };
-                                self.add_frag(pixel, 0, mask, (z, zr.0, zr.1, front), c, o, matte, Some(clear));
+                                let (own, mut own_id);
+                                let (rec, id, clear) = if smooth {
+                                    (own, own_id) = (self.rec(front, zr, c, o, matte), NO_REC);
+                                    (&own, &mut own_id, layer_clear(o))
+                                } else {
+                                    (&flat_rec, &mut flat_id, flat_clear)
+                                };
+                                self.add_frag(pixel, 0, mask, z, (rec, id), Some(clear));
                             } else {
                                 self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
                             }
@@ -2582,7 +2683,8 @@ impl<'a> BucketState<'a> {
                             if ns <= 64 {
                                 self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
                             } else {
-                                self.add_frag(pixel, group, mask, (zs * inv, zr.0, zr.1, front), c, o, matte, None);
+                                let rec = self.rec(front, zr, c, o, matte);
+                                self.add_frag(pixel, group, mask, zs * inv, (&rec, &mut NO_REC.clone()), None);
                             }
                         }
                     }
@@ -2613,6 +2715,9 @@ impl<'a> BucketState<'a> {
             let py0 = ifloor(c.y - r).max(sy0);
             let py1 = (ifloor(c.y + r) + 1).min(sy1);
             let (col, opa) = (sh.ci.get(k), sh.oi.get(k));
+            // One record for all the particle's points.
+            let rec = self.rec(true, (c.z, c.z), col, opa, prim.attrs.matte);
+            let mut id = NO_REC;
             for py in py0..py1 {
                 for px in px0..px1 {
                     let pixel = self.samples.pixel(px, py);
@@ -2625,7 +2730,7 @@ impl<'a> BucketState<'a> {
                             }
                         }
                         if mask != 0 {
-                            self.add_frag(pixel, group, mask, (c.z, c.z, c.z, true), col, opa, prim.attrs.matte, None);
+                            self.add_frag(pixel, group, mask, c.z, (&rec, &mut id), None);
                         }
                     }
                 }

@@ -126,6 +126,59 @@ fn transparent_layers_composite_per_channel() {
 }
 
 #[test]
+fn matte_objects_cut_holes_in_what_lies_behind() {
+    // A red plane behind a matte disk of radius 0.5: where the disk is
+    // opaque the pixels are black with alpha 0 (the disk is a holdout), so
+    // the mean alpha is 1 less the disk's share of the frame. A matte of
+    // opacity o lets through 1 - o of the plane, and adds nothing itself.
+    for o in [1.0f64, 0.5] {
+        let rib = format!(
+            "{HEADER}WorldBegin\nSurface \"constant\"\nColor 1 0 0\n\
+             Polygon \"P\" [-1 -1 5  1 -1 5  1 1 5  -1 1 5]\n\
+             AttributeBegin\nMatte 1\nColor 0 1 0\nOpacity {o} {o} {o}\nTranslate 0.1 -0.05 0\nDisk 2 0.5 360\nAttributeEnd\nWorldEnd\n"
+        );
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let share = std::f64::consts::PI * 0.25 / 4.0;
+        let expected = 1.0 - o * share;
+        let (a, r, g) = (mean(&c.frames[0], 3), mean(&c.frames[0], 0), mean(&c.frames[0], 1));
+        assert!((a - expected).abs() / expected < 0.005, "matte of opacity {o}: alpha {a}, expected {expected}");
+        assert!((r - expected).abs() / expected < 0.005, "matte of opacity {o}: red {r}, expected {expected}");
+        assert!(g.abs() < 1e-6, "a matte object adds no colour: green {g}");
+    }
+}
+
+#[test]
+fn smooth_shading_interpolates_vertex_colours_linearly() {
+    // A square whose red runs from 0 at x = -1 to 1 at x = 1 ("Cs" per
+    // vertex), coarsely diced (ShadingRate 64: micropolygons of 8 pixels):
+    // smooth interpolation gives every pixel the red at its centre, flat
+    // ("constant") one value per micropolygon, off by up to half of one.
+    let fb_red = |interp: &str| {
+        let rib = format!(
+            "{HEADER}WorldBegin\nSurface \"constant\"\nShadingRate 64\nShadingInterpolation \"{interp}\"\n\
+             Polygon \"P\" [-1 -1 5  1 -1 5  1 1 5  -1 1 5] \"Cs\" [0 0 0  1 0 0  1 0 0  0 0 0]\nWorldEnd\n"
+        );
+        let c = render(&rib);
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let fb = &c.frames[0].image;
+        let mut worst = 0.0f64;
+        for y in 0..fb.height {
+            for x in 4..fb.width - 4 {
+                let want = (x as f64 + 0.5) / fb.width as f64;
+                worst = worst.max((fb.rgba[(y * fb.width + x) * 4] as f64 - want).abs());
+            }
+        }
+        worst
+    };
+    let (smooth, flat) = (fb_red("smooth"), fb_red("constant"));
+    // (Samples are jittered within the pixel: the box filter's mean of a
+    // linear ramp is the value at the samples' mean position.)
+    assert!(smooth < 0.002, "smooth: largest error {smooth}");
+    assert!(flat > 0.01, "flat: largest error {flat}, no more than smooth's");
+}
+
+#[test]
 fn layers_composite_per_channel_at_any_sample_count() {
     // 1, 9 (a partly used lane group) and 81 samples per pixel (two groups
     // of 64): each channel composites its own opacity, alpha their mean.
