@@ -408,7 +408,7 @@ mod floor_tests {
 /// The stratified, jittered position of sample `s` of pixel (px, py) at
 /// `xs` x `ys` samples a pixel: a function of the pixel and sample alone, so
 /// that every bucket (and every thread count) places a pixel's samples
-/// identically. (The definition; [`Samples::new`] computes the same, pixel
+/// identically. (The definition; [`Samples::new_in`] computes the same, pixel
 /// by pixel.)
 #[cfg(test)]
 fn jittered(px: i64, py: i64, s: usize, xs: usize, ys: usize) -> (f32, f32) {
@@ -563,11 +563,22 @@ struct Samples {
 const LANES: usize = 16;
 
 impl Samples {
+    /// The samples of a region, in new buffers.
+    #[cfg(test)]
+    fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
+        Self::new_in(x0, y0, w, h, xs, ys, Default::default())
+    }
+
+    /// The samples of the region of `w` x `h` pixels from (x0, y0), at
+    /// `xs` x `ys` a pixel, in the buffers of an earlier region's (see
+    /// [`Samples::into_buffers`]): every value is written, so they are not
+    /// cleared first, and a bucket's megabyte of positions is neither
+    /// allocated (fresh pages for the kernel to fault in) nor zeroed.
     /// (Inlined into the bucket's loop, whose AVX2 copy vectorizes the
     /// hash's 32-bit products: the x86-64 baseline has no such
     /// instruction.)
     #[inline(always)]
-    fn new(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize) -> Self {
+    fn new_in(x0: i64, y0: i64, w: usize, h: usize, xs: usize, ys: usize, [mut pos_x, mut pos_y, mut lane_x, mut lane_y]: [Vec<f32>; 4]) -> Self {
         let ns = xs * ys;
         let mut s = Samples {
             x0,
@@ -581,9 +592,10 @@ impl Samples {
             lane_y: Vec::new(),
         };
         let n = w * h * ns;
-        let (mut pos_x, mut pos_y) = (vec![0.0f32; n], vec![0.0f32; n]);
         let lanes = if ns <= LANES { w * h * LANES } else { 0 };
-        let (mut lane_x, mut lane_y) = (vec![0.0; lanes], vec![0.0; lanes]);
+        for (v, n) in [(&mut pos_x, n), (&mut pos_y, n), (&mut lane_x, lanes), (&mut lane_y, lanes)] {
+            v.resize(n, 0.0);
+        }
         // The positions `jittered` defines, pixel by pixel, over its samples
         // in one loop of plain arithmetic (vector code): the same values.
         let strata: Vec<(f32, f32, u32)> = (0..ns).map(|k| ((k % xs) as f32, (k / xs) as f32, (k as u32).wrapping_mul(HASH_S))).collect();
@@ -604,11 +616,18 @@ impl Samples {
                         lane_x[l0 + k] = xs_[k] - pxf;
                         lane_y[l0 + k] = ys_[k] - pyf;
                     }
+                    lane_x[l0 + ns..l0 + LANES].fill(0.0);
+                    lane_y[l0 + ns..l0 + LANES].fill(0.0);
                 }
             }
         }
         (s.pos_x, s.pos_y, s.lane_x, s.lane_y) = (pos_x, pos_y, lane_x, lane_y);
         s
+    }
+
+    /// The buffers, for the next region's [`Samples::new_in`].
+    fn into_buffers(self) -> [Vec<f32>; 4] {
+        [self.pos_x, self.pos_y, self.lane_x, self.lane_y]
     }
 
     /// Raster position of sample `s` of pixel (px, py) (inside the region).
@@ -817,6 +836,8 @@ struct Scratch {
     /// [`needed_sources`]), and scratch for finding it.
     needed: Vec<bool>,
     live_rows: Vec<bool>,
+    /// The buffers of the bucket's [`Samples`].
+    sample_buffers: [Vec<f32>; 4],
 }
 
 impl Scratch {
@@ -3283,13 +3304,14 @@ fn render_bucket<'s>(
 ) -> (Vec<f32>, Vec<f32>) {
     let ((px0, px1, py0, py1), (mx, my)) = (tile, margin);
     let ns = settings.xsamples * settings.ysamples;
-    let samples = Samples::new(
+    let samples = Samples::new_in(
         px0 as i64 - mx,
         py0 as i64 - my,
         (px1 - px0) + 2 * mx as usize,
         (py1 - py0) + 2 * my as usize,
         settings.xsamples,
         settings.ysamples,
+        std::mem::take(&mut scratch.sample_buffers),
     );
     let region = Rect {
         x0: samples.x0 as f32,
@@ -3441,6 +3463,7 @@ fn render_bucket<'s>(
         });
     }
     buf.values = values;
+    buf.sample_buffers = st.samples.into_buffers();
     *scratch = buf;
     (rgba, zs)
 }
