@@ -912,6 +912,14 @@ impl Scratch {
     }
 }
 
+/// `v` with at least `n` elements (any added are defaults), for scratch
+/// whose first `n` are written before they are read: not cleared first.
+fn at_least<T: Clone + Default>(v: &mut Vec<T>, n: usize) {
+    if v.len() < n {
+        v.resize(n, T::default());
+    }
+}
+
 /// `v` emptied and refilled with `n` copies of `x`, keeping its buffer.
 fn refill<T: Clone>(v: &mut Vec<T>, n: usize, x: T) {
     v.clear();
@@ -1504,15 +1512,16 @@ impl<'a> BucketState<'a> {
             // then each pixel's by depth and arrival: only the order within
             // a pixel matters, and a pixel holds a few of a bin's points.
             // (`gids`: each point's place in the store, by arrival.)
-            // (The scratch arrays are sized to the bin first and written
-            // through slices: no capacity test per point.)
+            // (The scratch arrays are made at least the bin's size first, not
+            // cleared, and written through slices: no capacity test per
+            // point.)
             let n = bin.len;
             let mut touched = std::mem::take(&mut buf.touched);
             touched.clear();
             let (mut zkeys, mut gids, mut next) = (std::mem::take(&mut buf.zkeys), std::mem::take(&mut buf.gids), std::mem::take(&mut buf.next));
-            refill(&mut zkeys, n, 0);
-            refill(&mut gids, n, 0);
-            refill(&mut next, n, 0);
+            at_least(&mut zkeys, n);
+            at_least(&mut gids, n);
+            at_least(&mut next, n);
             let pix_head = &mut buf.pix_head[..];
             for (c, &chunk) in bin.chunks.iter().enumerate() {
                 let (first, lo) = (chunk as usize * CHUNK, c * CHUNK);
@@ -1532,7 +1541,7 @@ impl<'a> BucketState<'a> {
             }
             let at = |i: usize| gids[i] as usize;
             let mut keys = std::mem::take(&mut buf.keys);
-            refill(&mut keys, n, 0);
+            at_least(&mut keys, n);
             let mut w = 0;
             for &p in &touched {
                 let start = w;
@@ -1550,16 +1559,20 @@ impl<'a> BucketState<'a> {
             (buf.zkeys, buf.next) = (zkeys, next);
             buf.touched = touched;
             let mut opaque_pixel = u32::MAX;
-            for (j, &k) in keys.iter().enumerate() {
+            // (Every point is in one pixel's list: `keys[..n]` is written
+            // whole.)
+            debug_assert_eq!(w, n);
+            let sorted = &keys[..n];
+            for (j, &k) in sorted.iter().enumerate() {
                 // The point eight ahead fetched early, and for the point
                 // four ahead (which has arrived by now) its pixel's run,
                 // and its samples when it covers only some: the bin's
                 // points are read in sort order (scattered over its
                 // chunks) and their pixels are spread over the bucket.
-                if let Some(&ahead) = keys.get(j + 8) {
+                if let Some(&ahead) = sorted.get(j + 8) {
                     prefetch(&buf.store[at(ahead as u32 as usize)]);
                 }
-                if let Some(&ahead) = keys.get(j + 4) {
+                if let Some(&ahead) = sorted.get(j + 4) {
                     let a = &buf.store[at(ahead as u32 as usize)];
                     prefetch(&buf.recs[a.rec as usize]);
                     prefetch(&buf.segs[a.pixel as usize]);
