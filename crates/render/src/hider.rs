@@ -324,7 +324,7 @@ fn transform_planes(m: &Mat4, v: &mut V3s, point: bool) {
 
 /// A visible point: what one micropolygon leaves in one pixel. What the
 /// points of one micropolygon share (its colour, opacity, depth range...)
-/// is one [`Rec`] that they all name: a point is 24 bytes, not 56. A
+/// is one [`Rec`] that they all name, and a point is 24 bytes. A
 /// bucket's points wait to be composited in depth order, tens of MB of
 /// them where glows crowd, and are read back from memory: their size is
 /// most of that traffic.
@@ -865,9 +865,7 @@ impl Scratch {
         refill(&mut self.outline, npix, 0);
         self.free_recs();
     }
-}
 
-impl Scratch {
     /// Stores a record, gives its index. The points stored name a record
     /// of the chunk being filled (see [`BucketState::add_frag`]): its
     /// farthest bin is known when it is left, and it is free once the bins
@@ -2395,8 +2393,8 @@ impl<'a> BucketState<'a> {
         for m in &merged {
             self.buf.merged_head[m.pixel as usize] = u32::MAX;
             let inv = 1.0 / m.n;
-            let rec = self.rec(m.front, (m.zlo, m.zhi), m.c * inv, m.o * inv, matte);
-            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, (&rec, &mut NO_REC.clone()), None);
+            let (rec, mut id) = (self.rec(m.front, (m.zlo, m.zhi), m.c * inv, m.o * inv, matte), NO_REC);
+            self.add_frag(m.pixel as usize, 0, m.mask, m.z * inv, (&rec, &mut id), None);
         }
         self.buf.merged = merged;
         self.buf.merged.clear();
@@ -2717,8 +2715,8 @@ impl<'a> BucketState<'a> {
                             if ns <= 64 {
                                 self.merge_frag(pixel, mask, n as f32, zs * inv, c, o, zr, front);
                             } else {
-                                let rec = self.rec(front, zr, c, o, matte);
-                                self.add_frag(pixel, group, mask, zs * inv, (&rec, &mut NO_REC.clone()), None);
+                                let (rec, mut id) = (self.rec(front, zr, c, o, matte), NO_REC);
+                                self.add_frag(pixel, group, mask, zs * inv, (&rec, &mut id), None);
                             }
                         }
                     }
