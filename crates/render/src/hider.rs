@@ -848,15 +848,12 @@ impl Scratch {
         refill(&mut self.pixel_max_z, npix, f32::INFINITY);
         refill(&mut self.pixel_min_z, npix, f32::INFINITY);
         refill(&mut self.layer_gates, npix, LayerGate::default());
-        if self.layers.len() < npix {
-            self.layers.resize(npix, Layers::default());
-        }
+        // (Set when first used: see [`Layers`] and [`touch_acc`].)
+        at_least(&mut self.layers, npix);
         refill(&mut self.layers_z, npix, f32::INFINITY);
         refill(&mut self.layer_notes, npix, LayerNote::default());
         self.noted.clear();
-        if self.acc.len() < n {
-            self.acc.resize(n, Acc::default());
-        }
+        at_least(&mut self.acc, n);
         refill(&mut self.acc_live, npix, false);
         refill(&mut self.segs, npix, Seg::default());
         refill(&mut self.done, npix * ns.div_ceil(64), 0);
