@@ -174,10 +174,22 @@ fn in_range(r: &BucketRange, bx: usize, by: usize) -> bool {
     bx >= r[0] && bx < r[1] && by >= r[2] && by < r[3]
 }
 
+/// How far outside a bucket's sample region (in pixels) a primitive's
+/// raster bound may end and the bucket still take it. A sample on the
+/// region's edge can be covered by a micropolygon that stops short of it by
+/// the edge tolerance ([`EDGE_TOLERANCE`]), and whichever bucket samples a
+/// pixel must take every micropolygon that covers it: the pixels along a
+/// bucket's edge are filtered from its samples and its neighbours' (see
+/// [`filter_rim`]), the same as if one bucket held them all.
+const REACH: f32 = 0.5;
+
 /// How raster bounds map to buckets.
 struct Binning {
     wx0: usize,
     wy0: usize,
+    /// The window's size in pixels.
+    w: usize,
+    h: usize,
     bw: usize,
     bh: usize,
     nbx: usize,
@@ -188,21 +200,47 @@ struct Binning {
 }
 
 impl Binning {
-    /// Nearest depth and the buckets (with the filter margin) a
-    /// camera-space bound reaches; `None` if outside the clipping range.
-    /// Bounds crossing the eye plane reach every bucket.
+    /// Nearest depth and the buckets a camera-space bound reaches (those
+    /// whose sample region it comes within [`REACH`] of, see
+    /// [`Binning::span`]); `None` if outside the clipping range. Bounds
+    /// crossing the eye plane reach every bucket.
     fn range(&self, camera: &Camera, cb: &Bound3) -> Option<(f32, BucketRange)> {
         let (r, zmin) = match raster_bound(camera, cb)? {
             Some((r, zmin, _)) => (r, zmin),
             None => (Rect { x0: f32::MIN, y0: f32::MIN, x1: f32::MAX, y1: f32::MAX }, cb.min.z),
         };
-        let (bw, bh, nbx, nby, mx, my) = (self.bw, self.bh, self.nbx, self.nby, self.mx, self.my);
-        let (wx0, wy0) = (self.wx0 as i64, self.wy0 as i64);
-        let bx0 = (((r.x0 as f64).floor() as i64 - mx - wx0).max(0) as usize / bw).min(nbx);
-        let bx1 = ((((r.x1 as f64).floor() as i64 + mx - wx0).max(-1) + 1) as usize).div_ceil(bw).min(nbx);
-        let by0 = (((r.y0 as f64).floor() as i64 - my - wy0).max(0) as usize / bh).min(nby);
-        let by1 = ((((r.y1 as f64).floor() as i64 + my - wy0).max(-1) + 1) as usize).div_ceil(bh).min(nby);
+        let (bx0, bx1) = Binning::span((r.x0, r.x1), self.wx0, self.w, self.bw, self.nbx, self.mx);
+        let (by0, by1) = Binning::span((r.y0, r.y1), self.wy0, self.h, self.bh, self.nby, self.my);
         Some((zmin, [bx0, bx1, by0, by1]))
+    }
+
+    /// The buckets along one axis (`count` of `size` pixels from `origin`,
+    /// over `n` pixels) whose sample region raster coordinates `lo..=hi`
+    /// come within a pixel of (more than [`REACH`]): a bucket samples its
+    /// own pixels, and the first and last also those within `margin`
+    /// outside the window (see [`render`]).
+    fn span((lo, hi): (f32, f32), origin: usize, n: usize, size: usize, count: usize, margin: i64) -> (usize, usize) {
+        let origin = origin as i64;
+        // (Saturating: the bound of a primitive crossing the eye plane is
+        // the whole plane.)
+        let a = ((lo as f64).floor() as i64).saturating_sub(origin + 1);
+        let b = ((hi as f64).floor() as i64).saturating_sub(origin - 1);
+        let n = n as i64;
+        if n == 0 || b < -margin || a >= n + margin {
+            return (0, 0);
+        }
+        let first = a.clamp(0, n - 1) as usize / size;
+        let last = b.clamp(0, n - 1) as usize / size;
+        (first.min(count), (last + 1).min(count))
+    }
+
+    /// The bucket that samples pixel (`qx`, `qy`): the one holding it, or
+    /// for a pixel outside the window the one on the window's edge nearest
+    /// to it.
+    fn owner(&self, qx: i64, qy: i64) -> usize {
+        let bx = ((qx - self.wx0 as i64).max(0) as usize / self.bw).min(self.nbx - 1);
+        let by = ((qy - self.wy0 as i64).max(0) as usize / self.bh).min(self.nby - 1);
+        by * self.nbx + bx
     }
 }
 
@@ -825,17 +863,10 @@ struct Scratch {
     behind: Vec<bool>,
     shapes: Vec<Option<MpShape>>,
     winding: Vec<i8>,
-    /// The composited samples and the filter's factors (see
+    /// The composited samples and the filter's scratch (see
     /// [`render_bucket`]).
     values: Vec<SampleValue>,
-    wx: Vec<f32>,
-    wy: Vec<f32>,
-    filter_sums: Vec<[f32; 8]>,
-    filter_block: Vec<[f32; 8]>,
-    /// Per pixel of the region: whether the filter takes its samples (see
-    /// [`needed_sources`]), and scratch for finding it.
-    needed: Vec<bool>,
-    live_rows: Vec<bool>,
+    filter: FilterScratch,
     /// The buffers of the bucket's [`Samples`].
     sample_buffers: [Vec<f32>; 4],
 }
@@ -1722,7 +1753,9 @@ impl<'a> BucketState<'a> {
         let rb = raster_bound(self.camera, &cb)?;
         let (rect, zmin) = match rb {
             Some((r, zmin, _)) => {
-                if !r.overlaps(&self.region) {
+                let g = &self.region;
+                let reach = Rect { x0: g.x0 - REACH, y0: g.y0 - REACH, x1: g.x1 + REACH, y1: g.y1 + REACH };
+                if !r.overlaps(&reach) {
                     return None;
                 }
                 (Some(r), zmin)
@@ -3179,10 +3212,11 @@ pub fn render(
     let nby = height.div_ceil(bh);
     let mx = (settings.filter_xwidth * 0.5).ceil() as i64;
     let my = (settings.filter_ywidth * 0.5).ceil() as i64;
-    let binning = Binning { wx0, wy0, bw, bh, nbx, nby, mx, my };
+    let binning = Binning { wx0, wy0, w: width, h: height, bw, bh, nbx, nby, mx, my };
 
-    // Bin primitives into the buckets their raster bound reaches (with the
-    // filter margin). Primitives crossing the eye plane go everywhere.
+    // Bin primitives into the buckets whose sample region their raster
+    // bound reaches (see [`Binning::span`]). Primitives crossing the eye
+    // plane go everywhere.
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nbx * nby];
     let mut order: Vec<(f32, u32)> = Vec::with_capacity(prims.len());
     let mut zmins = vec![0.0f32; prims.len()];
@@ -3238,7 +3272,7 @@ pub fn render(
         let py1 = (py0 + bh).min(wy1);
         if settings.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             let n = (px1 - px0) * (py1 - py0);
-            return (px0, py0, vec![0.0; n * 4], vec![f32::INFINITY; n]);
+            return Tile { px0, py0, rgba: vec![0.0; n * 4], z: vec![f32::INFINITY; n], band: Band::default() };
         }
         // The delayed archives this bucket reaches (nested ones too),
         // read by the first bucket that needs each.
@@ -3249,6 +3283,14 @@ pub fn render(
             touched.extend(e.delayed.iter().filter(|d| d.reaches(bx, by)).cloned());
             exps.push(e);
         }
+        // The bucket samples its own pixels, and on the window's edges
+        // those within the filter's reach outside it.
+        let outer = (
+            if bx == 0 { mx } else { 0 },
+            if bx + 1 == nbx { mx } else { 0 },
+            if by == 0 { my } else { 0 },
+            if by + 1 == nby { my } else { 0 },
+        );
         let tile = {
             let mut list: Vec<(f32, &PrimInstance)> = bins[b].iter().map(|&i| (zmins[i as usize], &prims[i as usize])).collect();
             for e in &exps {
@@ -3260,7 +3302,7 @@ pub fn render(
                 list.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
             let list: Vec<&PrimInstance> = list.into_iter().map(|(_, p)| p).collect();
-            render_bucket(&list, camera, settings, stats, (px0, px1, py0, py1), (mx, my), scratch)
+            render_bucket(&list, camera, settings, stats, (px0, px1, py0, py1), ((mx, my), outer), scratch)
         };
         for d in &touched {
             d.release(stats);
@@ -3268,9 +3310,9 @@ pub fn render(
         drop(exps);
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         progress(d, total);
-        (px0, py0, tile.0, tile.1)
+        tile
     };
-    let tiles: Vec<(usize, usize, Vec<f32>, Vec<f32>)> = (0..workers)
+    let mut tiles: Vec<(usize, Tile)> = (0..workers)
         .into_par_iter()
         .map(|_| {
             let mut scratch = Scratch::default();
@@ -3278,16 +3320,30 @@ pub fn render(
             loop {
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&b) = schedule.get(k) else { break };
-                out.push(bucket(b, &mut scratch));
+                out.push((b, bucket(b, &mut scratch)));
             }
             out
         })
         .flatten()
         .collect();
+    tiles.sort_unstable_by_key(|t| t.0);
+    let (bands, mut tiles): (Vec<Band>, Vec<Tile>) = tiles
+        .into_iter()
+        .map(|(_, mut t)| {
+            let band = std::mem::take(&mut t.band);
+            (band, t)
+        })
+        .unzip();
+    // The pixels along the buckets' shared edges, filtered from the
+    // samples of the buckets on both sides.
+    if settings.cancel.is_none_or(|c| !c.load(Ordering::Relaxed)) {
+        tiles.par_iter_mut().enumerate().for_each_init(RimScratch::default, |rs, (b, t)| filter_rim(b, t, &bands, &binning, settings, rs));
+    }
+    drop(bands);
 
     let mut rgba = vec![0.0f32; width * height * 4];
     let mut z = vec![f32::INFINITY; width * height];
-    for (px0, py0, trgba, tz) in tiles {
+    for Tile { px0, py0, rgba: trgba, z: tz, .. } in tiles {
         let tw = (px0 + bw).min(wx1) - px0;
         let th = trgba.len() / 4 / tw.max(1);
         for row in 0..th {
@@ -3307,16 +3363,16 @@ fn render_bucket<'s>(
     settings: &HiderSettings<'s>,
     stats: &Stats,
     tile: (usize, usize, usize, usize),
-    margin: (i64, i64),
+    ((mx, my), (left, right, top, bottom)): ((i64, i64), (i64, i64, i64, i64)),
     scratch: &mut Scratch,
-) -> (Vec<f32>, Vec<f32>) {
-    let ((px0, px1, py0, py1), (mx, my)) = (tile, margin);
+) -> Tile {
+    let (px0, px1, py0, py1) = tile;
     let ns = settings.xsamples * settings.ysamples;
     let samples = Samples::new_in(
-        px0 as i64 - mx,
-        py0 as i64 - my,
-        (px1 - px0) + 2 * mx as usize,
-        (py1 - py0) + 2 * my as usize,
+        px0 as i64 - left,
+        py0 as i64 - top,
+        (px1 - px0) + (left + right) as usize,
+        (py1 - py0) + (top + bottom) as usize,
         settings.xsamples,
         settings.ysamples,
         std::mem::take(&mut scratch.sample_buffers),
@@ -3358,14 +3414,66 @@ fn render_bucket<'s>(
     st.buf.free.extend(0..(st.buf.store.len() / CHUNK) as u32);
     let mut buf = st.buf;
 
-    // Filter the samples into the bucket's pixels.
+    // Filter the samples into the bucket's pixels (those along an edge
+    // shared with another bucket again later, from both sides' samples:
+    // see [`filter_rim`]), and keep those that the neighbours' edges take.
     let s = &st.samples;
     let (tw, th) = (px1 - px0, py1 - py0);
     let mut rgba = vec![0.0f32; tw * th * 4];
-    let mut zs = vec![f32::INFINITY; tw * th];
+    let mut z = vec![f32::INFINITY; tw * th];
+    filter_samples(s, &values, settings, (tile, (mx, my)), &mut buf.filter, &mut rgba, &mut z);
+    let band = Band::new(s, &values, tile, (mx, my));
+    buf.values = values;
+    buf.sample_buffers = st.samples.into_buffers();
+    *scratch = buf;
+    Tile { px0, py0, rgba, z, band }
+}
+
+/// A bucket's pixels, filtered: colour and alpha (four to a pixel) and
+/// depth, row by row from (`px0`, `py0`); and until every bucket is done,
+/// the samples its neighbours filter with.
+struct Tile {
+    px0: usize,
+    py0: usize,
+    rgba: Vec<f32>,
+    z: Vec<f32>,
+    band: Band,
+}
+
+/// Scratch of [`filter_samples`].
+#[derive(Default)]
+struct FilterScratch {
+    /// The filter's factors by column and row, a block of sums around a
+    /// source pixel and the sums of the tile's pixels.
+    wx: Vec<f32>,
+    wy: Vec<f32>,
+    block: Vec<[f32; 8]>,
+    sums: Vec<[f32; 8]>,
+    /// Per pixel of the region: whether the filter takes its samples (see
+    /// [`needed_sources`]), and scratch for finding it.
+    needed: Vec<bool>,
+    live_rows: Vec<bool>,
+}
+
+/// Filters the samples `values` of the region `s` into the pixels of the
+/// tile `px0..px1` x `py0..py1` (`rgba`, zero, four to a pixel), with the
+/// filter reaching `mx`, `my` pixels around each; `zs` takes the nearest
+/// depth of each pixel's own samples. A pixel takes the samples of the
+/// region within the filter's reach: all of them where the region holds
+/// its neighbourhood.
+#[inline(always)]
+fn filter_samples(
+    s: &Samples,
+    values: &[SampleValue],
+    settings: &HiderSettings<'_>,
+    ((px0, px1, py0, py1), (mx, my)): ((usize, usize, usize, usize), (i64, i64)),
+    fs: &mut FilterScratch,
+    rgba: &mut [f32],
+    zs: &mut [f32],
+) {
     let (hx, hy) = (settings.filter_xwidth * 0.5, settings.filter_ywidth * 0.5);
     let filter = settings.filter;
-    let tile = ((px0, px1, py0, py1), (mx, my));
+    let ns = s.ns;
     if let Some(factors) = filter.factors() {
         // Source pixel by source pixel: its samples' x and y factors for the
         // 2 m + 1 columns and rows of pixels around it (a weight is their
@@ -3373,17 +3481,17 @@ fn render_bucket<'s>(
         // block of sums for those pixels, and the block into the pixels of
         // the tile it reaches.
         let (kx, ky) = ((2 * mx + 1) as usize, (2 * my + 1) as usize);
-        let (mut fxs, mut fys) = (std::mem::take(&mut buf.wx), std::mem::take(&mut buf.wy));
+        let (mut fxs, mut fys) = (std::mem::take(&mut fs.wx), std::mem::take(&mut fs.wy));
         refill(&mut fxs, kx * ns, 0.0f32);
         refill(&mut fys, ky * ns, 0.0f32);
-        let mut block = std::mem::take(&mut buf.filter_block);
+        let mut block = std::mem::take(&mut fs.block);
         refill(&mut block, kx * ky, [0.0f32; 8]);
         let (tw, th) = (px1 - px0, py1 - py0);
-        let mut sums = std::mem::take(&mut buf.filter_sums);
+        let mut sums = std::mem::take(&mut fs.sums);
         refill(&mut sums, tw * th, [0.0f32; 8]);
         let (tx0, tx1, ty0, ty1) = (px0 as i64, px1 as i64, py0 as i64, py1 as i64);
-        let mut needed = std::mem::take(&mut buf.needed);
-        needed_sources(&values, (s.w, s.h, ns), (mx as usize, my as usize), &mut buf.live_rows, &mut needed);
+        let mut needed = std::mem::take(&mut fs.needed);
+        needed_sources(values, (s.w, s.h, ns), (mx as usize, my as usize), &mut fs.live_rows, &mut needed);
         // The rows and columns of pixels around a source pixel that lie in
         // the tile.
         let within = |q: i64, m: i64, k: usize, lo: i64, hi: i64| (lo - (q - m)).clamp(0, k as i64) as usize..(hi - (q - m)).clamp(0, k as i64) as usize;
@@ -3458,9 +3566,9 @@ fn render_bucket<'s>(
                 zs[o] = (0..ns).map(|si| values[s.index(px, py, si)].z).fold(f32::INFINITY, f32::min);
             }
         }
-        (buf.wx, buf.wy, buf.filter_sums, buf.filter_block, buf.needed) = (fxs, fys, sums, block, needed);
+        (fs.wx, fs.wy, fs.sums, fs.block, fs.needed) = (fxs, fys, sums, block, needed);
     } else {
-        filter_tile(s, &values, tile, &mut rgba, &mut zs, |i, _, (cx, cy)| {
+        filter_tile(s, values, ((px0, px1, py0, py1), (mx, my)), rgba, zs, |i, _, (cx, cy)| {
             let (x, y) = s.at(i);
             let (dx, dy) = (x - cx, y - cy);
             if dx.abs() > hx || dy.abs() > hy {
@@ -3470,10 +3578,153 @@ fn render_bucket<'s>(
             }
         });
     }
-    buf.values = values;
-    buf.sample_buffers = st.samples.into_buffers();
-    *scratch = buf;
-    (rgba, zs)
+}
+
+/// The samples of a bucket's region that its neighbours' pixels along the
+/// shared edges take (see [`filter_rim`]): those within twice the filter's
+/// reach of its tile's edges, and those outside the tile (on the window's
+/// edges). Rows `0..top` and `bottom..h` of the region are kept whole, and
+/// of the rows between, the columns `0..left` and `right..w`.
+#[derive(Default)]
+struct Band {
+    x0: i64,
+    y0: i64,
+    w: usize,
+    h: usize,
+    ns: usize,
+    top: usize,
+    bottom: usize,
+    left: usize,
+    right: usize,
+    values: Vec<SampleValue>,
+}
+
+impl Band {
+    /// The band of region `s` (of samples `values`) around the tile
+    /// `px0..px1` x `py0..py1`, for a filter reaching `mx`, `my`.
+    fn new(s: &Samples, values: &[SampleValue], (px0, px1, py0, py1): (usize, usize, usize, usize), (mx, my): (i64, i64)) -> Band {
+        let (w, h, ns) = (s.w, s.h, s.ns);
+        let cut = |at: i64, origin: i64, lo: usize, n: usize| ((at - origin).max(0) as usize).clamp(lo, n);
+        let top = cut(py0 as i64 + 2 * my, s.y0, 0, h);
+        let bottom = cut(py1 as i64 - 2 * my, s.y0, top, h);
+        let left = cut(px0 as i64 + 2 * mx, s.x0, 0, w);
+        let right = cut(px1 as i64 - 2 * mx, s.x0, left, w);
+        let mut kept = Vec::with_capacity(((top + h - bottom) * w + (bottom - top) * (left + w - right)) * ns);
+        for (y, row) in values.chunks_exact(w * ns).enumerate().take(h) {
+            if y < top || y >= bottom {
+                kept.extend_from_slice(row);
+            } else {
+                kept.extend_from_slice(&row[..left * ns]);
+                kept.extend_from_slice(&row[right * ns..]);
+            }
+        }
+        Band { x0: s.x0, y0: s.y0, w, h, ns, top, bottom, left, right, values: kept }
+    }
+
+    /// The samples of pixel (`qx`, `qy`), if the band holds them.
+    fn get(&self, qx: i64, qy: i64) -> Option<&[SampleValue]> {
+        let (x, y) = (qx - self.x0, qy - self.y0);
+        if x < 0 || y < 0 || x >= self.w as i64 || y >= self.h as i64 {
+            return None;
+        }
+        let (x, y) = (x as usize, y as usize);
+        let side = self.left + (self.w - self.right);
+        let k = if y < self.top {
+            y * self.w + x
+        } else if y >= self.bottom {
+            self.top * self.w + (self.bottom - self.top) * side + (y - self.bottom) * self.w + x
+        } else {
+            let row = self.top * self.w + (y - self.top) * side;
+            if x < self.left {
+                row + x
+            } else if x >= self.right {
+                row + self.left + (x - self.right)
+            } else {
+                return None;
+            }
+        };
+        self.values.get(k * self.ns..(k + 1) * self.ns)
+    }
+}
+
+/// Scratch of [`filter_rim`].
+#[derive(Default)]
+struct RimScratch {
+    filter: FilterScratch,
+    values: Vec<SampleValue>,
+    sample_buffers: [Vec<f32>; 4],
+    rgba: Vec<f32>,
+    z: Vec<f32>,
+}
+
+/// Filters again the pixels of bucket `b` (`tile`) within the filter's
+/// reach of an edge it shares with another bucket, from the samples of
+/// every bucket around (their [`Band`]s). Each bucket samples only its own
+/// pixels (and, on the window's edges, those outside it), so these pixels'
+/// neighbourhoods are split between buckets: they are filtered once every
+/// bucket is done, from the same samples in the same order as if one
+/// bucket held them all. Edge by edge: the strip of pixels along it, from
+/// the samples within the filter's reach of those (a pixel in a corner is
+/// found twice, the same both times).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn filter_rim<'s>(b: usize, tile: &mut Tile, bands: &[Band], binning: &Binning, settings: &HiderSettings<'s>, rs: &mut RimScratch) {
+    let (bx, by) = (b % binning.nbx, b / binning.nbx);
+    let (px0, py0) = (tile.px0, tile.py0);
+    let tw = (px0 + binning.bw).min(binning.wx0 + binning.w) - px0;
+    let th = (py0 + binning.bh).min(binning.wy0 + binning.h) - py0;
+    let (px1, py1) = (px0 + tw, py0 + th);
+    let (mx, my) = (binning.mx as usize, binning.my as usize);
+    // Per edge shared with another bucket: the strip of its pixels
+    // (x0, x1, y0, y1), clipped to the tile.
+    let mut strips = Vec::with_capacity(4);
+    if bx > 0 {
+        strips.push((px0, (px0 + mx).min(px1), py0, py1));
+    }
+    if bx + 1 < binning.nbx {
+        strips.push((px1.saturating_sub(mx).max(px0), px1, py0, py1));
+    }
+    if by > 0 {
+        strips.push((px0, px1, py0, (py0 + my).min(py1)));
+    }
+    if by + 1 < binning.nby {
+        strips.push((px0, px1, py1.saturating_sub(my).max(py0), py1));
+    }
+    let none = SampleValue::of(&Acc::default());
+    for (x0, x1, y0, y1) in strips {
+        if x0 >= x1 || y0 >= y1 {
+            continue;
+        }
+        // The samples the strip's pixels take, from the buckets that hold
+        // them.
+        let s = Samples::new_in(
+            x0 as i64 - mx as i64,
+            y0 as i64 - my as i64,
+            x1 - x0 + 2 * mx,
+            y1 - y0 + 2 * my,
+            settings.xsamples,
+            settings.ysamples,
+            std::mem::take(&mut rs.sample_buffers),
+        );
+        let ns = s.ns;
+        refill(&mut rs.values, s.w * s.h * ns, none);
+        for qy in s.y0..s.y0 + s.h as i64 {
+            for qx in s.x0..s.x0 + s.w as i64 {
+                if let Some(v) = bands[binning.owner(qx, qy)].get(qx, qy) {
+                    let i0 = s.index(qx, qy, 0);
+                    rs.values[i0..i0 + ns].copy_from_slice(v);
+                }
+            }
+        }
+        let (w, h) = (x1 - x0, y1 - y0);
+        refill(&mut rs.rgba, w * h * 4, 0.0);
+        refill(&mut rs.z, w * h, f32::INFINITY);
+        filter_samples(&s, &rs.values, settings, ((x0, x1, y0, y1), (mx as i64, my as i64)), &mut rs.filter, &mut rs.rgba, &mut rs.z);
+        for y in 0..h {
+            let o = ((y0 - py0 + y) * tw + (x0 - px0)) * 4;
+            tile.rgba[o..o + w * 4].copy_from_slice(&rs.rgba[y * w * 4..(y + 1) * w * 4]);
+        }
+        rs.sample_buffers = s.into_buffers();
+    }
 }
 
 /// Which pixels of a region of `w` x `h` pixels of `ns` samples (`values`,

@@ -1113,6 +1113,48 @@ fn bucket_size_does_not_change_the_pixels() {
     }
 }
 
+/// Each bucket samples only its own pixels; those within the filter's reach
+/// of an edge shared with another bucket are filtered from both sides'
+/// samples. Whatever the buckets, every pixel takes the same samples in the
+/// same order as in one bucket holding the whole image: the same bits, for
+/// separable and radial filters reaching one to three pixels, with buckets
+/// narrower than the filter's reach and on a cropped window.
+#[test]
+fn pixels_on_bucket_edges_take_the_samples_of_both_sides() {
+    let mut scene = String::from("WorldBegin\nLightSource \"distantlight\" 1 \"from\" [1 1 -1]\nSurface \"plastic\"\n");
+    for i in 0..9 {
+        let a = i as f32 * 0.7;
+        scene.push_str(&format!(
+            "AttributeBegin\nOpacity {o} {o} {o}\nColor {} 0.5 {}\nTranslate {} {} {}\nSphere 0.3 -0.3 0.3 360\nAttributeEnd\n",
+            0.3 + 0.07 * i as f32,
+            1.0 - 0.08 * i as f32,
+            a.sin() * 0.6,
+            a.cos() * 0.6,
+            3.0 + i as f32 * 0.1,
+            o = 0.4 + 0.06 * i as f32,
+        ));
+    }
+    scene.push_str("WorldEnd\n");
+    for filter in ["\"gaussian\" 2 2", "\"catmull-rom\" 4 4", "\"sinc\" 6 3", "\"disk\" 3 3"] {
+        let base = HEADER.replace("PixelFilter \"box\" 1 1", &format!("PixelFilter {filter}"));
+        let with = |extra: &str| {
+            let c = render(&format!("{base}{extra}{scene}"));
+            assert!(c.errors.is_empty(), "{:?}", c.errors);
+            c.frames.into_iter().next().expect("a frame").image
+        };
+        let one = with("Option \"limits\" \"bucketsize\" [200 200]\n");
+        assert!(one.rgba.iter().any(|&v| v > 0.05));
+        for (bw, bh) in [(16, 16), (7, 13), (50, 3)] {
+            let many = with(&format!("Option \"limits\" \"bucketsize\" [{bw} {bh}]\n"));
+            assert!(many.rgba == one.rgba, "{filter}: buckets of {bw} x {bh} px differ from one bucket");
+        }
+        let crop = "CropWindow 0.13 0.81 0.27 0.9\n";
+        let one = with(&format!("Option \"limits\" \"bucketsize\" [200 200]\n{crop}"));
+        let many = with(&format!("Option \"limits\" \"bucketsize\" [11 9]\n{crop}"));
+        assert!(many.rgba == one.rgba, "{filter}: cropped, buckets of 11 x 9 px differ from one bucket");
+    }
+}
+
 /// The screen area (in raster pixels) of a sphere of radius `r` centred at
 /// camera-space `c`, seen through a perspective camera of `fov` degrees
 /// onto `res` pixels square: the ellipse where its silhouette cone meets
