@@ -10,50 +10,92 @@ use std::sync::Arc;
 use crate::math::Vec3;
 use rib::Decl;
 
-/// Three components stored as three arrays.
+/// Three components stored as three planes of one array: the x of every
+/// vector, then every y, then every z (the layout the shading VM reads and
+/// writes, so that a grid's arrays pass to and from it without copies).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct V3s {
-    /// x components.
-    pub x: Vec<f32>,
-    /// y components.
-    pub y: Vec<f32>,
-    /// z components.
-    pub z: Vec<f32>,
+    planes: Vec<f32>,
+    n: usize,
 }
 
 impl V3s {
     /// `n` zero vectors.
     pub fn zeros(n: usize) -> Self {
-        V3s { x: vec![0.0; n], y: vec![0.0; n], z: vec![0.0; n] }
+        V3s { planes: vec![0.0; 3 * n], n }
     }
 
     /// `n` copies of `v`.
     pub fn splat(n: usize, v: Vec3) -> Self {
-        V3s { x: vec![v.x; n], y: vec![v.y; n], z: vec![v.z; n] }
+        let mut planes = Vec::with_capacity(3 * n);
+        planes.resize(n, v.x);
+        planes.resize(2 * n, v.y);
+        planes.resize(3 * n, v.z);
+        V3s { planes, n }
+    }
+
+    /// The vectors of three planes laid end to end (`3 n` values).
+    pub fn from_planes(planes: Vec<f32>) -> Self {
+        let n = planes.len() / 3;
+        debug_assert_eq!(planes.len(), 3 * n, "three planes of equal length");
+        V3s { planes, n }
+    }
+
+    /// The three planes, end to end.
+    pub fn planes(&self) -> &[f32] {
+        &self.planes
     }
 
     /// Number of vectors.
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.n
     }
 
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.n == 0
+    }
+
+    /// The x components.
+    pub fn x(&self) -> &[f32] {
+        &self.planes[..self.n]
+    }
+
+    /// The y components.
+    pub fn y(&self) -> &[f32] {
+        &self.planes[self.n..2 * self.n]
+    }
+
+    /// The z components.
+    pub fn z(&self) -> &[f32] {
+        &self.planes[2 * self.n..]
+    }
+
+    /// The x, y and z components.
+    pub fn xyz(&self) -> (&[f32], &[f32], &[f32]) {
+        (self.x(), self.y(), self.z())
+    }
+
+    /// The x, y and z components, to write.
+    pub fn xyz_mut(&mut self) -> (&mut [f32], &mut [f32], &mut [f32]) {
+        let (x, yz) = self.planes.split_at_mut(self.n);
+        let (y, z) = yz.split_at_mut(self.n);
+        (x, y, z)
     }
 
     /// Vector `i`.
     #[inline]
     pub fn get(&self, i: usize) -> Vec3 {
-        Vec3::new(self.x[i], self.y[i], self.z[i])
+        Vec3::new(self.planes[i], self.planes[self.n + i], self.planes[2 * self.n + i])
     }
 
     /// Sets vector `i`.
     #[inline]
     pub fn set(&mut self, i: usize, v: Vec3) {
-        self.x[i] = v.x;
-        self.y[i] = v.y;
-        self.z[i] = v.z;
+        assert!(i < self.n, "vector {i} of {}", self.n);
+        self.planes[i] = v.x;
+        self.planes[self.n + i] = v.y;
+        self.planes[2 * self.n + i] = v.z;
     }
 }
 
@@ -158,7 +200,7 @@ impl Grid {
     /// A grid of `copies` vertices in one row, each holding vertex `k`'s
     /// values (uniform variables as they are).
     pub fn vertex(&self, k: usize, copies: usize) -> Grid {
-        let one = |v: &V3s| V3s { x: vec![v.x[k]; copies], y: vec![v.y[k]; copies], z: vec![v.z[k]; copies] };
+        let one = |v: &V3s| V3s::splat(copies, v.get(k));
         let n = self.len();
         Grid {
             nu: copies,

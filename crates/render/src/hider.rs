@@ -349,7 +349,7 @@ fn gather<T>(ids: &[usize; 4], f: impl Fn(usize) -> T) -> [T; 4] {
 #[inline(always)]
 fn transform_planes(m: &Mat4, v: &mut V3s, point: bool) {
     let (a, b, c, d) = (m.x_axis, m.y_axis, m.z_axis, m.w_axis);
-    let V3s { x, y, z } = v;
+    let (x, y, z) = v.xyz_mut();
     for ((x, y), z) in x.iter_mut().zip(y.iter_mut()).zip(z.iter_mut()) {
         let (px, py, pz) = (*x, *y, *z);
         let (mut rx, mut ry, mut rz) = ((a.x * px + b.x * py) + c.x * pz, (a.y * px + b.y * py) + c.y * pz, (a.z * px + b.z * py) + c.z * pz);
@@ -2040,13 +2040,14 @@ impl<'a> BucketState<'a> {
             transform_planes(&m, &mut grid.dpdu, false);
             transform_planes(&m, &mut grid.dpdv, false);
             let sign = if flip { -1.0 } else { 1.0 };
-            let (du, dv, ng) = (&grid.dpdu, &grid.dpdv, &mut grid.ng);
-            for k in 0..du.len().min(dv.len()).min(ng.len()) {
-                let (ax, ay, az, bx, by, bz) = (du.x[k], du.y[k], du.z[k], dv.x[k], dv.y[k], dv.z[k]);
+            let ((dux, duy, duz), (dvx, dvy, dvz)) = (grid.dpdu.xyz(), grid.dpdv.xyz());
+            let (ngx, ngy, ngz) = grid.ng.xyz_mut();
+            for k in 0..dux.len().min(dvx.len()).min(ngx.len()) {
+                let (ax, ay, az, bx, by, bz) = (dux[k], duy[k], duz[k], dvx[k], dvy[k], dvz[k]);
                 // (-1 * x is -x exactly: the flipped normal as before.)
-                ng.x[k] = sign * (ay * bz - by * az);
-                ng.y[k] = sign * (az * bx - bz * ax);
-                ng.z[k] = sign * (ax * by - bx * ay);
+                ngx[k] = sign * (ay * bz - by * az);
+                ngy[k] = sign * (az * bx - bz * ax);
+                ngz[k] = sign * (ax * by - bx * ay);
             }
             if grid.has_n {
                 transform_planes(&Mat4::from_mat3(nm), &mut grid.n, false);
@@ -2130,7 +2131,7 @@ impl<'a> BucketState<'a> {
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
                 let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
-                if ids.iter().any(|&k| grid.p.z[k] < near) {
+                if ids.iter().any(|&k| grid.p.z()[k] < near) {
                     // Crosses the eye plane: sample_grid decides.
                     return true;
                 }
@@ -2557,7 +2558,8 @@ impl<'a> BucketState<'a> {
         let (nu, nv) = (grid.nu, grid.nv);
         let mut behind = std::mem::take(&mut self.buf.behind);
         behind.clear();
-        behind.extend((0..grid.len()).map(|k| grid.p.z[k] < self.camera.near.max(1e-6)));
+        let near = self.camera.near.max(1e-6);
+        behind.extend(grid.p.z().iter().map(|&z| z < near));
         let two_sided = prim.attrs.sides != 1;
         let matte = prim.attrs.matte;
         let smooth = prim.attrs.smooth;

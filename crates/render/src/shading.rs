@@ -259,25 +259,24 @@ pub struct Shaded {
 }
 
 fn planes(v: &V3s) -> Vec<f32> {
-    let mut out = Vec::with_capacity(3 * v.len());
-    out.extend_from_slice(&v.x);
-    out.extend_from_slice(&v.y);
-    out.extend_from_slice(&v.z);
-    out
+    v.planes().to_vec()
 }
 
-fn from_planes(p: &[f32], n: usize) -> V3s {
+/// The `n` vectors of planes `p` (zeros if it is too short; the first
+/// `3 n` values if longer).
+fn from_planes(mut p: Vec<f32>, n: usize) -> V3s {
     if p.len() < 3 * n {
         return V3s::zeros(n);
     }
-    V3s { x: p[..n].to_vec(), y: p[n..2 * n].to_vec(), z: p[2 * n..3 * n].to_vec() }
+    p.truncate(3 * n);
+    V3s::from_planes(p)
 }
 
 /// Seed for `random()`: from the grid's first vertex, so that it does not
 /// depend on which thread shades the grid.
 fn grid_seed(grid: &Grid) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for x in [grid.p.x.first(), grid.p.y.first(), grid.p.z.first()].into_iter().flatten() {
+    for x in [grid.p.x().first(), grid.p.y().first(), grid.p.z().first()].into_iter().flatten() {
         h = (h ^ u64::from(x.to_bits())).wrapping_mul(0x1000_0000_01b3);
     }
     h ^ ((grid.nu as u64) << 32 | grid.nv as u64)
@@ -424,7 +423,7 @@ pub fn shade_grid(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
             let env = Env { services: &services, lights: &[], peers: &[] };
             let out = sl::run(&fb.surface, &g, &env);
             let ci = out.global(&fb.surface.shader, "Ci").unwrap_or_else(|| vec![0.0; 3 * n]);
-            Shaded { ci: from_planes(&ci, n), oi: grid.os.clone() }
+            Shaded { ci: from_planes(ci, n), oi: grid.os.clone() }
         }
     }
 }
@@ -439,11 +438,11 @@ fn shade_grid_inner(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
         let env = Env { services: &services, lights: &[], peers: &[] };
         let out = sl::run(&inst, &g, &env);
         if let Some(p) = out.global(&inst.shader, "P") {
-            grid.p = from_planes(&p, n);
+            grid.p = from_planes(p.clone(), n);
             g.set_var("P", p);
         }
         if let Some(nn) = out.global(&inst.shader, "N") {
-            grid.n = from_planes(&nn, n);
+            grid.n = from_planes(nn.clone(), n);
             g.set_var("N", nn);
         }
         disp_run = Some((inst, out));
@@ -471,7 +470,7 @@ fn shade_grid_inner(grid: &mut Grid, job: &ShadeJob<'_>) -> Shaded {
         }
         None => (ci, oi),
     };
-    Shaded { ci: from_planes(&ci, n), oi: from_planes(&oi, n) }
+    Shaded { ci: from_planes(ci, n), oi: from_planes(oi, n) }
 }
 
 /// Runs an imager shader over the finished pixels: `P` is the raster

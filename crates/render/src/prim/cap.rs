@@ -209,7 +209,8 @@ impl SphereCap {
             for (k, (u, v)) in (0..m).zip(params.by_ref()) {
                 (uu[k], vv[k]) = (u, v);
             }
-            let (x, y, z) = (&mut p.x[start..start + m], &mut p.y[start..start + m], &mut p.z[start..start + m]);
+            let (x, y, z) = p.xyz_mut();
+            let (x, y, z) = (&mut x[start..start + m], &mut y[start..start + m], &mut z[start..start + m]);
             for k in 0..m {
                 [x[k], y[k], z[k]] = self.position(uu[k], vv[k]);
             }
@@ -220,11 +221,15 @@ impl SphereCap {
         let mut t = V3s::zeros(n);
         let mut t2 = V3s::zeros(n);
         let mut ng = V3s::zeros(n);
-        for k in 0..n {
-            let (a, b, c) = self.tangents([p.x[k], p.y[k], p.z[k]]);
-            [t.x[k], t.y[k], t.z[k]] = a;
-            [t2.x[k], t2.y[k], t2.z[k]] = b;
-            [ng.x[k], ng.y[k], ng.z[k]] = c;
+        {
+            let (px, py, pz) = p.xyz();
+            let ((tx, ty, tz), (sx, sy, sz), (nx, ny, nz)) = (t.xyz_mut(), t2.xyz_mut(), ng.xyz_mut());
+            for k in 0..n {
+                let (a, b, c) = self.tangents([px[k], py[k], pz[k]]);
+                [tx[k], ty[k], tz[k]] = a;
+                [sx[k], sy[k], sz[k]] = b;
+                [nx[k], ny[k], nz[k]] = c;
+            }
         }
         (p, t, t2, ng)
     }
@@ -291,7 +296,7 @@ impl Surface for SphereCap {
     fn eval_positions(&self, us: &[f32], vs: &[f32], out: &mut Vec<Vec3>) {
         let (p, ..) = self.lattice_planes(us, vs, false);
         out.clear();
-        out.extend((0..p.x.len()).map(|k| Vec3::new(p.x[k], p.y[k], p.z[k])));
+        out.extend((0..p.len()).map(|k| p.get(k)));
     }
 
     fn eval_lattice_planes(&self, us: &[f32], vs: &[f32]) -> Option<Planes> {

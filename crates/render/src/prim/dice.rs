@@ -27,11 +27,11 @@ impl Default for DiceDefaults {
 /// `f` of every point, as three arrays.
 #[inline(always)]
 fn planes(points: &[SurfacePoint], f: impl Fn(&SurfacePoint) -> Vec3) -> V3s {
-    V3s {
-        x: points.iter().map(|sp| f(sp).x).collect(),
-        y: points.iter().map(|sp| f(sp).y).collect(),
-        z: points.iter().map(|sp| f(sp).z).collect(),
-    }
+    let mut planes = Vec::with_capacity(3 * points.len());
+    planes.extend(points.iter().map(|sp| f(sp).x));
+    planes.extend(points.iter().map(|sp| f(sp).y));
+    planes.extend(points.iter().map(|sp| f(sp).z));
+    V3s::from_planes(planes)
 }
 
 /// Dices `piece` of `surface` into `nu x nv` vertices (each at least 2).
@@ -137,7 +137,7 @@ pub fn dice_window(
             }
             ("Cs", 3) | ("Os", 3) | ("N", 3) => {
                 let planes = eval_all(&mut scratch);
-                let v3 = V3s { x: planes[..n].to_vec(), y: planes[n..2 * n].to_vec(), z: planes[2 * n..].to_vec() };
+                let v3 = V3s::from_planes(planes);
                 match &*var.name {
                     "Cs" => {
                         g.cs = v3;

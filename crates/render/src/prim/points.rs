@@ -153,7 +153,7 @@ impl Surface for PointSet {
                     d
                 }
             };
-            let v3 = |d: &[f32]| V3s { x: d[..m].to_vec(), y: d[m..2 * m].to_vec(), z: d[2 * m..3 * m].to_vec() };
+            let v3 = |d: &[f32]| V3s::from_planes(d[..3 * m].to_vec());
             match (&*var.name, size) {
                 ("s", 1) => g.s = planes,
                 ("t", 1) => g.t = planes,
