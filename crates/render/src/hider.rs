@@ -2650,65 +2650,70 @@ impl<'a> BucketState<'a> {
                 if let Some((quad, only)) = fast {
                     let tris = [(tri_a, [0usize, 1, 3]), (tri_b, [0usize, 3, 2])];
                     let full = u64::MAX >> (64 - ns);
+                    // The triangle a point at (x, y) lies in (the side of
+                    // the diagonal (0, 3) it is on) and its weights there.
+                    let locate = |cx: f32, cy: f32| match only {
+                        Some(t) => (tris[t].0.weights(cx, cy), tris[t].1),
+                        None => {
+                            let wa = tri_a.weights(cx, cy);
+                            if wa[1] >= 0.0 {
+                                (wa, tris[0].1)
+                            } else {
+                                (tri_b.weights(cx, cy), tris[1].1)
+                            }
+                        }
+                    };
+                    let row_w = self.samples.w;
                     for py in py0..py1 {
-                        // The centres inside are one run of the row (see
-                        // `Quad::centre_run`): tested at its ends only.
-                        let (c0, c1) = quad.centre_run(py, px0, px1);
-                        for px in px0..px1 {
-                            let pixel = self.samples.pixel(px, py);
-                            // Inside the grid's outline the pixel is covered:
-                            // the micropolygon holding its centre gives the
-                            // point (two on a shared edge merge); on the
-                            // outline, the covered samples give it, valued at
-                            // their centroid (z, Ci and Oi are linear over
-                            // each triangle: the mean of the samples' own).
-                            let inside = self.buf.outline[pixel] != serial;
-                            let (mask, cx, cy) = if inside {
-                                if px < c0 || px >= c1 {
+                        // The row's pixels of the grid's outline are
+                        // sampled sample by sample: the covered samples give
+                        // a point valued at their centroid (z, Ci and Oi are
+                        // linear over each triangle: the mean of the
+                        // samples' own), merged with the grid's others there.
+                        let row = (py - sy0) as usize * row_w;
+                        let (first, last) = (row + (px0 - sx0) as usize, row + (px1 - sx0) as usize);
+                        if self.buf.outline[first..last].contains(&serial) {
+                            for px in px0..px1 {
+                                let pixel = row + (px - sx0) as usize;
+                                if self.buf.outline[pixel] != serial {
                                     continue;
                                 }
-                                (full, px as f32 + 0.5, py as f32 + 0.5)
-                            } else {
-                                let Some(c) = quad.cover(&self.samples, px, py) else { continue };
-                                c
-                            };
-                            // The triangle is the side of the diagonal (0, 3)
-                            // the point lies on.
-                            let (w, tri) = match only {
-                                Some(t) => (tris[t].0.weights(cx, cy), tris[t].1),
-                                None => {
-                                    let wa = tri_a.weights(cx, cy);
-                                    if wa[1] >= 0.0 {
-                                        (wa, tris[0].1)
-                                    } else {
-                                        (tri_b.weights(cx, cy), tris[1].1)
-                                    }
-                                }
-                            };
-                            let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
-                            let (c, o) = if smooth {
-                                (
-                                    col[tri[0]] * w[0] + col[tri[1]] * w[1] + col[tri[2]] * w[2],
-                                    opa[tri[0]] * w[0] + opa[tri[1]] * w[1] + opa[tri[2]] * w[2],
-                                )
-                            } else {
-                                (flat_c, flat_o)
-                            };
-                            if inside {
-                                // The one point of the pixel (or one of two,
-                                // when its centre is on the edge two
-                                // micropolygons share: compositing counts
-                                // such a pair once), stored at once.
-                                let (own, mut own_id);
-                                let (rec, id, clear) = if smooth {
-                                    (own, own_id) = (self.rec(front, zr, c, o, matte), NO_REC);
-                                    (&own, &mut own_id, layer_clear(o))
+                                let Some((mask, cx, cy)) = quad.cover(&self.samples, px, py) else { continue };
+                                let (w, tri) = locate(cx, cy);
+                                let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
+                                let (c, o) = if smooth {
+                                    (
+                                        col[tri[0]] * w[0] + col[tri[1]] * w[1] + col[tri[2]] * w[2],
+                                        opa[tri[0]] * w[0] + opa[tri[1]] * w[1] + opa[tri[2]] * w[2],
+                                    )
                                 } else {
-                                    (&flat_rec, &mut flat_id, flat_clear)
+                                    (flat_c, flat_o)
                                 };
-                                self.add_frag(pixel, 0, mask, z, (rec, id), Some(clear));
-                            } else {
                                 self.merge_frag(pixel, mask, mask.count_ones() as f32, z, c, o, zr, front);
+                            }
+                        }
+                        // Inside the outline the pixel is covered: the
+                        // micropolygon holding its centre gives the point
+                        // (two on a shared edge: compositing counts such a
+                        // pair once), stored at once. The centres inside are
+                        // one run of the row (see `Quad::centre_run`).
+                        let (c0, c1) = quad.centre_run(py, px0, px1);
+                        let cy = py as f32 + 0.5;
+                        for px in c0..c1 {
+                            let pixel = row + (px - sx0) as usize;
+                            if self.buf.outline[pixel] == serial {
+                                continue;
+                            }
+                            let cx = px as f32 + 0.5;
+                            let (w, tri) = locate(cx, cy);
+                            let z = w[0] * q[tri[0]].z + w[1] * q[tri[1]].z + w[2] * q[tri[2]].z;
+                            if smooth {
+                                let c = col[tri[0]] * w[0] + col[tri[1]] * w[1] + col[tri[2]] * w[2];
+                                let o = opa[tri[0]] * w[0] + opa[tri[1]] * w[1] + opa[tri[2]] * w[2];
+                                let (own, mut own_id) = (self.rec(front, zr, c, o, matte), NO_REC);
+                                self.add_frag(pixel, 0, full, z, (&own, &mut own_id), Some(layer_clear(o)));
+                            } else {
+                                self.add_frag(pixel, 0, full, z, (&flat_rec, &mut flat_id), Some(flat_clear));
                             }
                         }
                     }
