@@ -812,9 +812,12 @@ struct Scratch {
     /// none) with `next` chaining them, and the pixels they reach.
     keys: Vec<u64>,
     /// The bin's points' depth keys, read with their pixels in one pass,
-    /// and their places in `store`.
+    /// and the points themselves, copied out of `store` in that pass: the
+    /// compositing reads them in sort order, all over the copy (just
+    /// written, in sequence, and the size of the bin) instead of all over
+    /// the bin's chunks of the store.
     zkeys: Vec<u32>,
-    gids: Vec<u32>,
+    local: Vec<Hit>,
     pix_head: Vec<u32>,
     next: Vec<u32>,
     touched: Vec<u32>,
@@ -1537,27 +1540,27 @@ impl<'a> BucketState<'a> {
             // The bin's points by pixel (a list per pixel, through `next`),
             // then each pixel's by depth and arrival: only the order within
             // a pixel matters, and a pixel holds a few of a bin's points.
-            // (`gids`: each point's place in the store, by arrival.)
+            // (`local`: the points, by arrival.)
             // (The scratch arrays are made at least the bin's size first, not
             // cleared, and written through slices: no capacity test per
             // point.)
             let n = bin.len;
             let mut touched = std::mem::take(&mut buf.touched);
             touched.clear();
-            let (mut zkeys, mut gids, mut next) = (std::mem::take(&mut buf.zkeys), std::mem::take(&mut buf.gids), std::mem::take(&mut buf.next));
+            let (mut zkeys, mut local, mut next) = (std::mem::take(&mut buf.zkeys), std::mem::take(&mut buf.local), std::mem::take(&mut buf.next));
             at_least(&mut zkeys, n);
-            at_least(&mut gids, n);
+            at_least(&mut local, n);
             at_least(&mut next, n);
             let pix_head = &mut buf.pix_head[..];
             for (c, &chunk) in bin.chunks.iter().enumerate() {
                 let (first, lo) = (chunk as usize * CHUNK, c * CHUNK);
                 let m = CHUNK.min(n - lo);
                 let hits = buf.store[first..first + m].iter();
-                let out = zkeys[lo..lo + m].iter_mut().zip(gids[lo..lo + m].iter_mut().zip(&mut next[lo..lo + m]));
-                for (k, (h, (zk, (gid, nx)))) in hits.zip(out).enumerate() {
+                let out = zkeys[lo..lo + m].iter_mut().zip(local[lo..lo + m].iter_mut().zip(&mut next[lo..lo + m]));
+                for (k, (h, (zk, (copy, nx)))) in hits.zip(out).enumerate() {
                     let p = h.pixel as usize;
                     *zk = depth_key(h.z);
-                    *gid = (first + k) as u32;
+                    *copy = *h;
                     let head = std::mem::replace(&mut pix_head[p], (lo + k) as u32);
                     if head == u32::MAX {
                         touched.push(p as u32);
@@ -1565,7 +1568,6 @@ impl<'a> BucketState<'a> {
                     *nx = head;
                 }
             }
-            let at = |i: usize| gids[i] as usize;
             let mut keys = std::mem::take(&mut buf.keys);
             at_least(&mut keys, n);
             let mut w = 0;
@@ -1593,20 +1595,20 @@ impl<'a> BucketState<'a> {
                 // The point eight ahead fetched early, and for the point
                 // four ahead (which has arrived by now) its pixel's run,
                 // and its samples when it covers only some: the bin's
-                // points are read in sort order (scattered over its
-                // chunks) and their pixels are spread over the bucket.
+                // points are read in sort order (scattered over the copy)
+                // and their pixels are spread over the bucket.
                 if let Some(&ahead) = sorted.get(j + 8) {
-                    prefetch(&buf.store[at(ahead as u32 as usize)]);
+                    prefetch(&local[ahead as u32 as usize]);
                 }
                 if let Some(&ahead) = sorted.get(j + 4) {
-                    let a = &buf.store[at(ahead as u32 as usize)];
+                    let a = &local[ahead as u32 as usize];
                     prefetch(&buf.recs[a.rec as usize]);
                     prefetch(&buf.segs[a.pixel as usize]);
                     if !runs || a.mask != full {
                         prefetch(&buf.acc[a.pixel as usize * ns]);
                     }
                 }
-                let h = buf.store[at(k as u32 as usize)];
+                let h = local[k as u32 as usize];
                 let r = buf.recs[h.rec as usize];
                 if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
                     update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
@@ -1695,7 +1697,7 @@ impl<'a> BucketState<'a> {
                 }
             }
             buf.keys = keys;
-            buf.gids = gids;
+            buf.local = local;
             if opaque_pixel != u32::MAX {
                 update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
             }
