@@ -362,20 +362,49 @@ fn transform_planes(m: &Mat4, v: &mut V3s, point: bool) {
 
 /// A visible point: what one micropolygon leaves in one pixel. What the
 /// points of one micropolygon share (its colour, opacity, depth range...)
-/// is one [`Rec`] that they all name, and a point is 24 bytes. A
+/// is one [`Rec`] that they all name, and a point is 16 bytes. A
 /// bucket's points wait to be composited in depth order, tens of MB of
 /// them where glows crowd, and are read back from memory: their size is
 /// most of that traffic.
+///
+/// A point holds one slot of [`SLOT`] samples of its pixel: slot `k` of
+/// pixel `p` is `slot = p * slots + k`, `slots` the pixel's samples over
+/// [`SLOT`] (one, and `slot` the pixel, up to [`SLOT`] samples a pixel). A
+/// point of a pixel of more samples is stored as one per slot it covers
+/// (which composite as one: the same depth and record, other samples).
 #[derive(Clone, Copy, Debug, Default)]
 struct Hit {
-    /// The pixel (its index in the bucket's sample region).
-    pixel: u32,
+    slot: u32,
     z: f32,
-    /// The pixel's samples it covers: bit `b` is sample `64 * group + b`.
-    mask: u64,
+    /// The slot's samples it covers: bit `b` is sample `SLOT * k + b`.
+    mask: u32,
     /// Its [`Rec`] (an index into the bucket's records).
     rec: u32,
-    group: u8,
+}
+
+/// Samples per slot of a [`Hit`].
+const SLOT: usize = 32;
+
+/// The pixel of a [`Hit`]'s `slot`, for pixels of `slots` slots.
+#[inline(always)]
+fn slot_pixel(slot: u32, slots: usize) -> usize {
+    if slots == 1 {
+        slot as usize
+    } else {
+        slot as usize / slots
+    }
+}
+
+/// The pixel of a [`Hit`]'s `slot` (for pixels of `slots` slots), the
+/// group of 64 samples it is in, and its `mask` placed in that group.
+#[inline(always)]
+fn slot_samples(slot: u32, mask: u32, slots: usize) -> (usize, usize, u64) {
+    if slots == 1 {
+        (slot as usize, 0, u64::from(mask))
+    } else {
+        let (p, k) = (slot as usize / slots, slot as usize % slots);
+        (p, k / 2, u64::from(mask) << (SLOT * (k % 2)))
+    }
 }
 
 /// What a visible point takes from its micropolygon (or, for a point that
@@ -776,6 +805,8 @@ struct BucketState<'a> {
     points: u64,
     /// Serial of the grid being sampled.
     grid_serial: u32,
+    /// Slots of a pixel's samples (see [`Hit`]).
+    slots: usize,
     /// How depths map to the bins of `buf.bins` (see [`Bins`]).
     bins: Bins,
     /// The transmittance at or below which a pixel's [`Layers`] make every
@@ -1527,6 +1558,7 @@ impl<'a> BucketState<'a> {
         // Runs of points covering a whole pixel ([`Seg`]) when a pixel's
         // samples are one group.
         let runs = groups == 1;
+        let slots = self.slots;
         let full = if runs { u64::MAX >> (64 - ns) } else { u64::MAX };
         while self.bins.cursor < end {
             let b = self.bins.cursor;
@@ -1558,7 +1590,7 @@ impl<'a> BucketState<'a> {
                 let hits = buf.store[first..first + m].iter();
                 let out = zkeys[lo..lo + m].iter_mut().zip(local[lo..lo + m].iter_mut().zip(&mut next[lo..lo + m]));
                 for (k, (h, (zk, (copy, nx)))) in hits.zip(out).enumerate() {
-                    let p = h.pixel as usize;
+                    let p = slot_pixel(h.slot, slots);
                     *zk = depth_key(h.z);
                     *copy = *h;
                     let head = std::mem::replace(&mut pix_head[p], (lo + k) as u32);
@@ -1602,23 +1634,26 @@ impl<'a> BucketState<'a> {
                 }
                 if let Some(&ahead) = sorted.get(j + 4) {
                     let a = &local[ahead as u32 as usize];
+                    let ap = slot_pixel(a.slot, slots);
                     prefetch(&buf.recs[a.rec as usize]);
-                    prefetch(&buf.segs[a.pixel as usize]);
-                    if !runs || a.mask != full {
-                        prefetch(&buf.acc[a.pixel as usize * ns]);
+                    prefetch(&buf.segs[ap]);
+                    if !runs || u64::from(a.mask) != full {
+                        prefetch(&buf.acc[ap * ns]);
                     }
                 }
                 let h = local[k as u32 as usize];
                 let r = buf.recs[h.rec as usize];
-                if h.pixel != opaque_pixel && opaque_pixel != u32::MAX {
+                // The point's pixel and its samples in their group of 64.
+                let (p, group, hmask) = slot_samples(h.slot, h.mask, slots);
+                let hp = p as u32;
+                if hp != opaque_pixel && opaque_pixel != u32::MAX {
                     update_pixel_max(&buf.opaque_z, &buf.layers_z, &mut buf.pixel_max_z, &mut buf.pixel_min_z, opaque_pixel as usize, ns);
                     opaque_pixel = u32::MAX;
                 }
-                let p = h.pixel as usize;
-                let g = p * groups + h.group as usize;
-                let base = p * ns + h.group as usize * 64;
+                let g = p * groups + group;
+                let base = p * ns + group * 64;
                 // Samples already opaque enough take nothing more.
-                let mut m = h.mask & !buf.done[g];
+                let mut m = hmask & !buf.done[g];
                 if m == 0 {
                     continue;
                 }
@@ -1627,7 +1662,7 @@ impl<'a> BucketState<'a> {
                 let clear = [1.0 - r.o[0], 1.0 - r.o[1], 1.0 - r.o[2], 1.0];
                 if runs {
                     let seg = &mut buf.segs[p];
-                    if h.mask == full && (seg.active || seg.uniform) {
+                    if hmask == full && (seg.active || seg.uniform) {
                         // The point covers the pixel, and every live sample
                         // last took the same point: the duplicate test is
                         // the pixel's, and the point joins the run.
@@ -1642,14 +1677,14 @@ impl<'a> BucketState<'a> {
                         // A sample may be opaque enough now: end the run
                         // here, so that it culls what lies behind at once.
                         if (0..4).all(|k| seg.tmin[k] * seg.t[k] <= limit[k]) && flush_seg(buf, p, ns, &limit) {
-                            opaque_pixel = h.pixel;
+                            opaque_pixel = hp;
                         }
                         continue;
                     }
                     if flush_seg(buf, p, ns, &limit) {
-                        opaque_pixel = h.pixel;
+                        opaque_pixel = hp;
                     }
-                    m = h.mask & !buf.done[g];
+                    m = hmask & !buf.done[g];
                 }
                 // Whether every live sample takes the point (so that they
                 // all have it as their last), and whether one became
@@ -1678,7 +1713,7 @@ impl<'a> BucketState<'a> {
                         newly_done = true;
                         if h.z < buf.opaque_z[s] {
                             buf.opaque_z[s] = h.z;
-                            opaque_pixel = h.pixel;
+                            opaque_pixel = hp;
                         }
                     } else {
                         tmin = std::array::from_fn(|k| tmin[k].min(acc.trans[k]));
@@ -2232,7 +2267,40 @@ impl<'a> BucketState<'a> {
         }
         let chunk = bin.chunks[bin.len / CHUNK] as usize;
         bin.len += 1;
-        self.buf.store[chunk * CHUNK + i] = Hit { pixel: pixel as u32, z, mask, rec: *id, group: group as u8 };
+        let slots = self.slots;
+        // (Samples 64 group .. of the pixel are its slots 2 group and
+        // 2 group + 1.)
+        let (lo, hi) = (mask as u32, (mask >> SLOT) as u32);
+        if slots == 1 {
+            self.buf.store[chunk * CHUNK + i] = Hit { slot: pixel as u32, z, mask: lo, rec: *id };
+            return;
+        }
+        let first = pixel * slots + 2 * group;
+        let mut halves = [(first, lo), (first + 1, hi)].into_iter().filter(|&(_, m)| m != 0);
+        // (The mask is never empty here: the first place is always filled.)
+        let (slot, m) = halves.next().unwrap_or((first, 0));
+        self.buf.store[chunk * CHUNK + i] = Hit { slot: slot as u32, z, mask: m, rec: *id };
+        if let Some((slot, m)) = halves.next() {
+            self.push_hit(b, Hit { slot: slot as u32, z, mask: m, rec: *id });
+        }
+    }
+
+    /// Stores a point in bin `b`.
+    #[inline(always)]
+    fn push_hit(&mut self, b: usize, hit: Hit) {
+        let bin = &mut self.buf.bins[b];
+        let i = bin.len % CHUNK;
+        if i == 0 {
+            let chunk = self.buf.free.pop().unwrap_or_else(|| {
+                let n = self.buf.store.len();
+                self.buf.store.resize(n + CHUNK, Hit::default());
+                (n / CHUNK) as u32
+            });
+            bin.chunks.push(chunk);
+        }
+        let chunk = bin.chunks[bin.len / CHUNK] as usize;
+        bin.len += 1;
+        self.buf.store[chunk * CHUNK + i] = hit;
     }
 
     /// The record of points of the primitive being processed (see [`Rec`]).
@@ -3405,6 +3473,7 @@ fn render_bucket<'s>(
         prim_id: 0,
         points: 0,
         grid_serial: 0,
+        slots: ns.div_ceil(SLOT),
         bins: Bins::default(),
         layers_cut: 0.0,
     };

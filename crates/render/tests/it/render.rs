@@ -499,6 +499,55 @@ fn layers_behind_an_opaque_enough_stack_are_culled() {
     assert!(many.stats.occlusion_culled.load(std::sync::atomic::Ordering::Relaxed) > 0);
 }
 
+/// A visible point is stored per 32 samples of its pixel: at 9, 36 and 81
+/// samples a pixel (one slot; two; three, over two groups of 64) a stack
+/// of coloured layers composites to its analytic colour where they cover
+/// the pixel, and a semi-transparent disk in front covers its analytic
+/// area.
+#[test]
+fn layers_composite_alike_at_any_number_of_samples() {
+    let layers = [(2.0f32, [1.0f32, 0.0, 0.0]), (2.1, [0.0, 1.0, 0.0]), (2.2, [0.0, 0.0, 1.0]), (2.3, [1.0, 1.0, 1.0])];
+    let o = 0.3f32;
+    // Front to back over black: colour sum of t o c, t the transmittance
+    // in front.
+    let mut expected = [0.0f64; 4];
+    let mut t = 1.0f64;
+    for (_, c) in layers {
+        for k in 0..3 {
+            expected[k] += t * f64::from(o) * f64::from(c[k]);
+        }
+        expected[3] += t * f64::from(o);
+        t *= 1.0 - f64::from(o);
+    }
+    for n in [3, 6, 9] {
+        let header = HEADER.replace("PixelSamples 4 4", &format!("PixelSamples {n} {n}")).replace("Format 200 200 1", "Format 64 64 1");
+        let mut rib = format!("{header}WorldBegin\nSurface \"constant\"\nOpacity {o} {o} {o}\n");
+        for (z, c) in layers {
+            rib.push_str(&format!("Color {} {} {}\nPolygon \"P\" [-1.2 -1.2 {z} 1.2 -1.2 {z} 1.2 1.2 {z} -1.2 1.2 {z}]\n", c[0], c[1], c[2]));
+        }
+        let c = render(&format!("{rib}WorldEnd\n"));
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let fb = &c.frames[0].image;
+        for (i, px) in fb.rgba.chunks_exact(4).enumerate() {
+            for k in 0..4 {
+                assert!((f64::from(px[k]) - expected[k]).abs() < 1e-5, "{n}x{n} samples, pixel {i} channel {k}: {} vs {}", px[k], expected[k]);
+            }
+        }
+        // A disk of opacity 0.5 in front of the stack: its area takes half
+        // of what lies behind.
+        let disk = "AttributeBegin\nOpacity 0.5 0.5 0.5\nColor 0 0 0\nTranslate 0.1 -0.05 1\nDisk 0 0.5 360\nAttributeEnd\n";
+        let c = render(&format!("{rib}{disk}WorldEnd\n"));
+        assert!(c.errors.is_empty(), "{:?}", c.errors);
+        let fraction = std::f64::consts::PI * 0.25 / 4.0;
+        let alpha = expected[3] + fraction * 0.5 * (1.0 - expected[3]);
+        let got = mean(&c.frames[0], 3);
+        assert!((got - alpha).abs() / alpha < 0.005, "{n}x{n} samples: alpha {got} vs {alpha}");
+        let red = expected[0] * (1.0 - 0.5 * fraction);
+        let got = mean(&c.frames[0], 0);
+        assert!((got - red).abs() / red < 0.005, "{n}x{n} samples: red {got} vs {red}");
+    }
+}
+
 #[test]
 fn layers_hide_what_lies_behind_them_before_they_are_composited() {
     // Faint tilted squares (one grid each), each reaching from depth 2 to
