@@ -2255,33 +2255,18 @@ impl<'a> BucketState<'a> {
         if let Some(clear) = layer {
             self.note_layer(pixel, b, clear);
         }
-        let bin = &mut self.buf.bins[b];
-        let i = bin.len % CHUNK;
-        if i == 0 {
-            let chunk = self.buf.free.pop().unwrap_or_else(|| {
-                let n = self.buf.store.len();
-                self.buf.store.resize(n + CHUNK, Hit::default());
-                (n / CHUNK) as u32
-            });
-            bin.chunks.push(chunk);
-        }
-        let chunk = bin.chunks[bin.len / CHUNK] as usize;
-        bin.len += 1;
-        let slots = self.slots;
         // (Samples 64 group .. of the pixel are its slots 2 group and
         // 2 group + 1.)
         let (lo, hi) = (mask as u32, (mask >> SLOT) as u32);
-        if slots == 1 {
-            self.buf.store[chunk * CHUNK + i] = Hit { slot: pixel as u32, z, mask: lo, rec: *id };
+        if self.slots == 1 {
+            self.push_hit(b, Hit { slot: pixel as u32, z, mask: lo, rec: *id });
             return;
         }
-        let first = pixel * slots + 2 * group;
-        let mut halves = [(first, lo), (first + 1, hi)].into_iter().filter(|&(_, m)| m != 0);
-        // (The mask is never empty here: the first place is always filled.)
-        let (slot, m) = halves.next().unwrap_or((first, 0));
-        self.buf.store[chunk * CHUNK + i] = Hit { slot: slot as u32, z, mask: m, rec: *id };
-        if let Some((slot, m)) = halves.next() {
-            self.push_hit(b, Hit { slot: slot as u32, z, mask: m, rec: *id });
+        let first = pixel * self.slots + 2 * group;
+        for (slot, m) in [(first, lo), (first + 1, hi)] {
+            if m != 0 {
+                self.push_hit(b, Hit { slot: slot as u32, z, mask: m, rec: *id });
+            }
         }
     }
 
