@@ -2165,10 +2165,11 @@ impl<'a> BucketState<'a> {
     fn any_visible_micropolygon_body(&self, grid: &Grid, raster: &[Vec3]) -> bool {
         let (nu, nv) = (grid.nu, grid.nv);
         let near = self.camera.near.max(1e-6);
+        let pz = grid.p.z();
         for j in 0..nv - 1 {
             for i in 0..nu - 1 {
                 let ids = [j * nu + i, j * nu + i + 1, (j + 1) * nu + i, (j + 1) * nu + i + 1];
-                if ids.iter().any(|&k| grid.p.z()[k] < near) {
+                if ids.iter().any(|&k| pz[k] < near) {
                     // Crosses the eye plane: sample_grid decides.
                     return true;
                 }
