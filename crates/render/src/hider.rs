@@ -385,7 +385,8 @@ struct Hit {
 /// Samples per slot of a [`Hit`].
 const SLOT: usize = 32;
 
-/// The pixel of a [`Hit`]'s `slot`, for pixels of `slots` slots.
+/// The pixel of a [`Hit`]'s `slot`, for pixels of `slots` slots (what
+/// [`slot_samples`] gives first, for the loops that need only that).
 #[inline(always)]
 fn slot_pixel(slot: u32, slots: usize) -> usize {
     if slots == 1 {
@@ -3335,7 +3336,7 @@ pub fn render(
         let py1 = (py0 + bh).min(wy1);
         if settings.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             let n = (px1 - px0) * (py1 - py0);
-            return Tile { px0, py0, rgba: vec![0.0; n * 4], z: vec![f32::INFINITY; n], band: Band::default() };
+            return (Tile { px0, py0, rgba: vec![0.0; n * 4], z: vec![f32::INFINITY; n] }, Band::default());
         }
         // The delayed archives this bucket reaches (nested ones too),
         // read by the first bucket that needs each.
@@ -3375,7 +3376,7 @@ pub fn render(
         progress(d, total);
         tile
     };
-    let mut tiles: Vec<(usize, Tile)> = (0..workers)
+    let mut tiles: Vec<(usize, (Tile, Band))> = (0..workers)
         .into_par_iter()
         .map(|_| {
             let mut scratch = Scratch::default();
@@ -3390,13 +3391,7 @@ pub fn render(
         .flatten()
         .collect();
     tiles.sort_unstable_by_key(|t| t.0);
-    let (bands, mut tiles): (Vec<Band>, Vec<Tile>) = tiles
-        .into_iter()
-        .map(|(_, mut t)| {
-            let band = std::mem::take(&mut t.band);
-            (band, t)
-        })
-        .unzip();
+    let (mut tiles, bands): (Vec<Tile>, Vec<Band>) = tiles.into_iter().map(|(_, t)| t).unzip();
     // The pixels along the buckets' shared edges, filtered from the
     // samples of the buckets on both sides.
     if settings.cancel.is_none_or(|c| !c.load(Ordering::Relaxed)) {
@@ -3406,7 +3401,7 @@ pub fn render(
 
     let mut rgba = vec![0.0f32; width * height * 4];
     let mut z = vec![f32::INFINITY; width * height];
-    for Tile { px0, py0, rgba: trgba, z: tz, .. } in tiles {
+    for Tile { px0, py0, rgba: trgba, z: tz } in tiles {
         let tw = (px0 + bw).min(wx1) - px0;
         let th = trgba.len() / 4 / tw.max(1);
         for row in 0..th {
@@ -3418,7 +3413,9 @@ pub fn render(
     Framebuffer { width, height, origin: (wx0, wy0), rgba, z }
 }
 
-/// Renders one bucket of the primitives that reach it (nearest first).
+/// Renders one bucket of the primitives that reach it (nearest first): its
+/// pixels, and the band of its samples that its neighbours filter with (see
+/// [`Band`]).
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn render_bucket<'s>(
     prims: &[&PrimInstance],
@@ -3428,7 +3425,7 @@ fn render_bucket<'s>(
     tile: (usize, usize, usize, usize),
     ((mx, my), (left, right, top, bottom)): ((i64, i64), (i64, i64, i64, i64)),
     scratch: &mut Scratch,
-) -> Tile {
+) -> (Tile, Band) {
     let (px0, px1, py0, py1) = tile;
     let ns = settings.xsamples * settings.ysamples;
     let samples = Samples::new_in(
@@ -3490,18 +3487,16 @@ fn render_bucket<'s>(
     buf.values = values;
     buf.sample_buffers = st.samples.into_buffers();
     *scratch = buf;
-    Tile { px0, py0, rgba, z, band }
+    (Tile { px0, py0, rgba, z }, band)
 }
 
 /// A bucket's pixels, filtered: colour and alpha (four to a pixel) and
-/// depth, row by row from (`px0`, `py0`); and until every bucket is done,
-/// the samples its neighbours filter with.
+/// depth, row by row from (`px0`, `py0`).
 struct Tile {
     px0: usize,
     py0: usize,
     rgba: Vec<f32>,
     z: Vec<f32>,
-    band: Band,
 }
 
 /// Scratch of [`filter_samples`].
