@@ -3008,6 +3008,9 @@ struct Quad {
     inv_a: [f32; 4],
 }
 
+/// The longest row [`Quad::centre_run`] tests in one pass of vector lanes.
+const RUN_LANES: usize = 16;
+
 /// 1 / a, or 0 where |a| is too small for [`Quad::centre_span`] to use.
 #[inline(always)]
 fn inv_slope(a: f32) -> f32 {
@@ -3101,15 +3104,51 @@ impl Quad {
     }
 
     /// The pixels of row `py` within `px0..px1` whose centres are inside:
-    /// exactly those for which [`Quad::holds_centre`] is true, found by
-    /// testing from the ends of [`Quad::centre_span`] inwards. They are one
+    /// exactly those for which [`Quad::holds_centre`] is true. They are one
     /// run: along a row each edge's value `a * rx + b * ry + c`, rounded as
     /// it is evaluated, never decreases (a >= 0) or never increases
     /// (a <= 0) with `px` (rounding is monotone, and `rx` grows with
     /// `px`), so each edge passes a prefix or a suffix of the row (none
     /// when its value is NaN), and the four pass where those meet.
+    ///
+    /// A row of up to [`RUN_LANES`] pixels (a micropolygon's is a few) is
+    /// tested whole, every centre against every edge at once in vector
+    /// lanes, with the same operations in the same order as
+    /// [`Quad::holds_centre`]: the same bits. A longer one is searched from
+    /// the ends of [`Quad::centre_span`] inwards.
     #[inline(always)]
     fn centre_run(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
+        // (Pixel coordinates this small are exact as floats whether
+        // converted whole or as the row's start plus a lane.)
+        const EXACT: i64 = 1 << 24;
+        if px1 - px0 > RUN_LANES as i64 || px0 <= -EXACT || px1 >= EXACT {
+            return self.centre_run_walk(py, px0, px1);
+        }
+        if px1 <= px0 {
+            return (px0, px0);
+        }
+        let ry = py as f32 + 0.5 - self.origin.1;
+        let x0 = px0 as f32;
+        let rx: [f32; RUN_LANES] = std::array::from_fn(|l| (x0 + l as f32) + 0.5 - self.origin.0);
+        let mut inside = [true; RUN_LANES];
+        for p in &self.planes {
+            let by = p[1] * ry;
+            for (ok, &x) in inside.iter_mut().zip(&rx) {
+                *ok &= p[0] * x + by + p[2] >= 0.0;
+            }
+        }
+        let n = (px1 - px0) as usize;
+        let mask = inside.iter().take(n).enumerate().fold(0u32, |m, (l, &ok)| m | (u32::from(ok) << l));
+        if mask == 0 {
+            return (px0, px0);
+        }
+        (px0 + i64::from(mask.trailing_zeros()), px0 + i64::from(32 - mask.leading_zeros()))
+    }
+
+    /// [`Quad::centre_run`] for any row: from the ends of
+    /// [`Quad::centre_span`] inwards.
+    #[inline(always)]
+    fn centre_run_walk(&self, py: i64, px0: i64, px1: i64) -> (i64, i64) {
         let (mut c0, mut c1) = self.centre_span(py, px0, px1);
         while c0 < c1 && !self.holds_centre(c0, py) {
             c0 += 1;
@@ -3189,6 +3228,64 @@ impl Quad {
             return None;
         }
         Some((mask, sx / n + fx, sy / n + fy))
+    }
+}
+
+#[cfg(test)]
+mod centre_run_tests {
+    use super::*;
+
+    /// Random quads (micropolygon-sized to row-wide, convex, and
+    /// triangles) and rows through them: a row's run is exactly the pixels
+    /// whose centres [`Quad::holds_centre`] takes, by the lanes and by the
+    /// walk alike.
+    #[test]
+    fn a_rows_run_is_the_centres_inside() {
+        let mut seed = 0x2545_f491_u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut runs, mut rows) = (0, 0);
+        for k in 0..4000 {
+            let size = [0.3, 1.0, 4.0, 12.0, 40.0][k % 5];
+            let (cx, cy) = (200.0 + 50.0 * rnd(), 300.0 + 50.0 * rnd());
+            // Corners at increasing angles around the centre: convex.
+            let mut ang: [f32; 4] = std::array::from_fn(|_| rnd() * std::f32::consts::TAU);
+            ang.sort_by(f32::total_cmp);
+            let v: [Vec3; 4] = std::array::from_fn(|i| {
+                let r = size * (0.3 + rnd());
+                Vec3::new(cx + r * ang[i].cos(), cy + r * ang[i].sin(), 1.0)
+            });
+            let quad = if k % 7 == 0 {
+                Quad::triangle(&[v[0], v[1], v[2]])
+            } else {
+                // Grid order (0, 1, 2, 3) -> ring (0, 1, 3, 2).
+                let q = [v[0], v[1], v[3], v[2]];
+                let shape = MpShape::new(&q);
+                if shape.kind != MpKind::Quad {
+                    continue;
+                }
+                Quad::new(&MpShape::ring(&q), &shape.turn)
+            };
+            let (x0, x1) = (ifloor(cx - 2.0 * size) - 2, ifloor(cx + 2.0 * size) + 3);
+            let (y0, y1) = (ifloor(cy - 2.0 * size) - 1, ifloor(cy + 2.0 * size) + 2);
+            for py in y0..y1 {
+                // The whole bound's row, and a part of it.
+                let cut = x0 + (rnd() * (x1 - x0) as f32) as i64;
+                for (a, b) in [(x0, x1), (x0, cut), (cut, x1), (cut, (cut + 5).min(x1))] {
+                    let held: Vec<i64> = (a..b).filter(|&px| quad.holds_centre(px, py)).collect();
+                    for (c0, c1) in [quad.centre_run(py, a, b), quad.centre_run_walk(py, a, b)] {
+                        let got: Vec<i64> = (c0..c1).collect();
+                        assert_eq!(got, held, "quad {k}, row {py}, pixels {a}..{b}");
+                    }
+                    rows += 1;
+                    runs += usize::from(!held.is_empty());
+                }
+            }
+        }
+        // The cases are not all empty or all short.
+        assert!(runs > rows / 10, "{runs} of {rows} rows hold centres");
     }
 }
 
