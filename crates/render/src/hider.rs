@@ -1280,11 +1280,14 @@ impl Bins {
 }
 
 /// The points of one depth bin: the chunks of the store that hold them, in
-/// arrival order, the last one filled up to `len % CHUNK`.
+/// arrival order, the last one filled up to `len % CHUNK`; `tail`, the
+/// store's slot for the next point (when `len % CHUNK` is not 0), so that
+/// storing a point reads no chunk list.
 #[derive(Default)]
 struct Bin {
     chunks: Vec<u32>,
     len: usize,
+    tail: usize,
 }
 
 /// Depth bins per slab of [`Layers`] (a power of two: a slab is 2^-7 of its
@@ -1739,7 +1742,7 @@ impl<'a> BucketState<'a> {
             }
             let Bin { mut chunks, .. } = bin;
             buf.free.append(&mut chunks);
-            buf.bins[b] = Bin { chunks, len: 0 };
+            buf.bins[b] = Bin { chunks, len: 0, tail: 0 };
         }
     }
 
@@ -2276,18 +2279,18 @@ impl<'a> BucketState<'a> {
     #[inline(always)]
     fn push_hit(&mut self, b: usize, hit: Hit) {
         let bin = &mut self.buf.bins[b];
-        let i = bin.len % CHUNK;
-        if i == 0 {
+        if bin.len % CHUNK == 0 {
             let chunk = self.buf.free.pop().unwrap_or_else(|| {
                 let n = self.buf.store.len();
                 self.buf.store.resize(n + CHUNK, Hit::default());
                 (n / CHUNK) as u32
             });
             bin.chunks.push(chunk);
+            bin.tail = chunk as usize * CHUNK;
         }
-        let chunk = bin.chunks[bin.len / CHUNK] as usize;
+        self.buf.store[bin.tail] = hit;
         bin.len += 1;
-        self.buf.store[chunk * CHUNK + i] = hit;
+        bin.tail += 1;
     }
 
     /// The record of points of the primitive being processed (see [`Rec`]).
