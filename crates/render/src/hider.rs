@@ -1581,8 +1581,11 @@ impl<'a> BucketState<'a> {
             // cleared, and written through slices: no capacity test per
             // point.)
             let n = bin.len;
+            // (`touched[..nt]`: the pixels reached, written whether new or
+            // not and kept when new, which a branch predictor cannot tell.)
             let mut touched = std::mem::take(&mut buf.touched);
-            touched.clear();
+            at_least(&mut touched, n);
+            let mut nt = 0;
             let (mut zkeys, mut local, mut next) = (std::mem::take(&mut buf.zkeys), std::mem::take(&mut buf.local), std::mem::take(&mut buf.next));
             at_least(&mut zkeys, n);
             at_least(&mut local, n);
@@ -1598,16 +1601,15 @@ impl<'a> BucketState<'a> {
                     *zk = depth_key(h.z);
                     *copy = *h;
                     let head = std::mem::replace(&mut pix_head[p], (lo + k) as u32);
-                    if head == u32::MAX {
-                        touched.push(p as u32);
-                    }
+                    touched[nt] = p as u32;
+                    nt += usize::from(head == u32::MAX);
                     *nx = head;
                 }
             }
             let mut keys = std::mem::take(&mut buf.keys);
             at_least(&mut keys, n);
             let mut w = 0;
-            for &p in &touched {
+            for &p in &touched[..nt] {
                 let start = w;
                 let mut i = std::mem::replace(&mut pix_head[p as usize], u32::MAX);
                 while i != u32::MAX {
