@@ -2,6 +2,9 @@
 //! command is `lichtspiel render`).
 use render::state::{Frame, FrameSink, RenderConfig, Renderer, RiError};
 
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 struct Sink;
 
 impl FrameSink for Sink {
