@@ -32,6 +32,17 @@ impl FrameSink for Sink {
 }
 
 fn main() {
+    // Freed pages kept a second, as the Python module keeps them (see its
+    // allocator), unless the environment says otherwise.
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        // SAFETY: `mi_option_set` stores a value in mimalloc's table of
+        // options (any value of a valid option is accepted, and the purge
+        // delay is read afresh at each purge); it takes no pointers.
+        #[allow(unsafe_code)]
+        unsafe {
+            libmimalloc_sys::mi_option_set(libmimalloc_sys::mi_option_purge_delay, 1000);
+        }
+    }
     for path in std::env::args().skip(1) {
         let mut sink = Sink;
         let mut r = Renderer::new(&mut sink, RenderConfig::default());
