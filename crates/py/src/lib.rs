@@ -15,10 +15,11 @@ mod shader;
 
 /// The module's allocator. A frame allocates and frees a few buffers per
 /// grid (diced positions, shader globals and registers: tens of thousands
-/// of grids a frame); mimalloc's per-thread free lists serve them in a
-/// third of the instructions of the system allocator's, with fresher
-/// cache lines: the seed frame takes 3% fewer instructions and about 5%
-/// less CPU (`bench/seedframe.py`), for some 55 MiB more peak RSS.
+/// of grids a frame); mimalloc's per-thread free lists serve them in
+/// about half the instructions of the system allocator's (0.34G against
+/// 0.73G on the seed frame, cachegrind), with fresher cache lines: the
+/// frame takes 3% fewer instructions and about 5% less CPU
+/// (`bench/seedframe.py`), for some 55 MiB more peak RSS.
 ///
 /// Freed pages are kept a second before they go back to the system
 /// (mimalloc's default is 10 ms): a bucket's buffers, freed, are soon
