@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -27,13 +28,31 @@ pytest.importorskip("distributed")
 PYTHON_DIR = Path(farm.__file__).resolve().parents[2]
 
 
-def _ribs(folder: Path, n: int, spheres: int = 1, samples: int = 1) -> list[Path]:
+# A RunProgram helper that takes `pause` seconds over each request before
+# answering with a sphere: frames that take a known time however fast the
+# renderer is.
+_SLOW_HELPER = """\
+import sys, time
+for line in sys.stdin:
+    time.sleep(float(line.split()[1]))
+    sys.stdout.buffer.write(b"Sphere 1 -1 1 360\\n\\377")
+    sys.stdout.buffer.flush()
+"""
+
+
+def _ribs(
+    folder: Path, n: int, spheres: int = 1, samples: int = 1, pause: float = 0.0
+) -> list[Path]:
     """``n`` 64x64 RIB frames (a sphere turning, or ``spheres`` small ones
     to make a frame take longer), each displaying ``frame_NNNNN.png``
-    relative to the working folder."""
+    relative to the working folder. With ``pause``, the turning sphere
+    comes from a RunProgram helper that first waits that many seconds."""
     folder.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(7)
     centres = rng.uniform(-1.5, 1.5, (spheres, 3))
+    helper = folder / "slow_helper.py"
+    if pause:
+        helper.write_text(_SLOW_HELPER)
     paths = []
     for i in range(1, n + 1):
         p = folder / f"f_{i:05d}.rib"
@@ -47,7 +66,10 @@ def _ribs(folder: Path, n: int, spheres: int = 1, samples: int = 1) -> list[Path
         ri.LightSource("distantlight", {})
         ri.Surface("plastic")
         ri.Rotate(i * 7.0, 0, 1, 0)
-        if spheres == 1:
+        if pause:
+            command = f"{shlex.quote(sys.executable)} {shlex.quote(os.fspath(helper))}"
+            ri.Procedural(ri.RUNPROGRAM, [command, str(pause)], [-1, 1, -1, 1, -1, 1])
+        elif spheres == 1:
             ri.Sphere(1, -1, 1, 360, {"constant color Cs": (1, 0.8, 0.6)})
         else:
             for c in centres:
@@ -67,7 +89,7 @@ def _serial(ribs: list[Path], folder: Path, monkeypatch) -> dict[str, bytes]:
     with monkeypatch.context() as m:
         m.chdir(folder)
         for p in ribs:
-            assert render.render_file(p, threads=1).ok
+            assert render.render_file(p, threads=1, allow_procedurals=True).ok
     return {f.name: f.read_bytes() for f in sorted(folder.glob("frame_*.png"))}
 
 
@@ -80,6 +102,7 @@ def _jobs(ribs: list[Path], cwd: Path, start: int = 1) -> list[farm.RibJob]:
             os.fspath(p),
             os.fspath(cwd),
             threads=1,
+            allow_procedurals=True,
             label=p.name,
         )
         for i, p in enumerate(ribs, start=start)
@@ -152,7 +175,9 @@ def test_an_existing_scheduler_by_address(client, tmp_path, monkeypatch):
 
 
 def test_a_killed_worker_loses_no_frame(client, tmp_path, monkeypatch):
-    ribs = _ribs(tmp_path / "rib", 10, spheres=400, samples=4)
+    # Each frame takes at least 0.2 s, so a worker is busy when the first
+    # frame lands.
+    ribs = _ribs(tmp_path / "rib", 10, pause=0.2)
     ref = _serial(ribs, tmp_path / "serial", monkeypatch)
     out = tmp_path / "farm"
     out.mkdir()
@@ -360,15 +385,15 @@ def _manifest_count(path: Path) -> int:
 
 @pytest.mark.slow
 def test_interrupted_run_resumes_with_only_the_missing_frames(tmp_path, monkeypatch):
-    # Enough frames that the run outlasts the manifest's first save (at most
-    # once a second) with frames to spare: 16 finished first on a quiet
-    # machine.
-    n = 48
-    ribs = _ribs(tmp_path / "rib", n, spheres=400, samples=4)
+    # Frames of at least 0.3 s each, so that the run outlasts the
+    # manifest's first save (after a second) by seconds, however fast the
+    # renderer.
+    n = 16
+    ribs = _ribs(tmp_path / "rib", n, pause=0.3)
     ref = _serial(ribs, tmp_path / "serial", monkeypatch)
     out = tmp_path / "farm"
     out.mkdir()
-    args = [*map(os.fspath, ribs), "--cluster", "local:2", "--threads", "1"]
+    args = [*map(os.fspath, ribs), "--cluster", "local:2", "--threads", "1", "--allow-procedurals"]
     manifest = out / farm.MANIFEST_NAME
     proc = _cli(args, out)
     deadline = time.monotonic() + 120

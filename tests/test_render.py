@@ -115,6 +115,49 @@ def test_procedurals_are_refused_unless_allowed(tmp_path: Path) -> None:
     assert any("--allow-procedurals" in e for e in result.errors)
 
 
+def test_allowed_runprogram_draws_what_its_program_writes(tmp_path: Path) -> None:
+    """A RunProgram helper answering on the procedural searchpath: its
+    sphere covers the analytic area, and ``detail`` is the bound's raster
+    area (64 x 48 pixels over 2 x 1.5 units: a unit square is 1024)."""
+    helpers = tmp_path / "helpers"
+    helpers.mkdir()
+    (helpers / "blob.py").write_text(
+        "import sys\n"
+        "for line in sys.stdin:\n"
+        "    detail, radius = line.split()\n"
+        "    sys.stderr.write(f'detail {detail}\\n')\n"
+        "    sys.stdout.buffer.write(f'Sphere {radius} -1 1 360\\n'.encode() + b'\\377')\n"
+        "    sys.stdout.buffer.flush()\n"
+    )
+    call = (
+        f'  Option "searchpath" "procedural" ["{helpers}"]\n'
+        f'  Procedural "RunProgram" ["{sys.executable} {helpers / "blob.py"}" "0.25"]'
+        " [-0.5 0.5 -0.5 0.5 -0.5 0.5]\n"
+    )
+    rib = write(tmp_path, extra=call)
+    # Without the scene's disk: only the helper's sphere.
+    rib.write_text(rib.read_text().replace("  Disk 0 0.5 360\n", ""))
+    r = subprocess.run(
+        ["lichtspiel", "render", "--allow-procedurals", str(rib)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "detail 1024\n" in r.stderr
+    from PIL import Image
+
+    alpha = np.asarray(Image.open(tmp_path / "out.png"), dtype=np.float64)[..., 3] / 255.0
+    want = math.pi * 0.25**2 / (2.0 * 1.5)
+    assert abs(alpha.mean() - want) / want < 0.02, (alpha.mean(), want)
+    refused = subprocess.run(
+        ["lichtspiel", "render", str(rib)], capture_output=True, text=True, check=False
+    )
+    assert refused.returncode == 1
+    assert "--allow-procedurals" in refused.stderr
+    assert "detail" not in refused.stderr
+
+
 def test_statistics_are_printed(tmp_path: Path) -> None:
     rib = write(tmp_path)
     rib.write_text('Option "statistics" "endofframe" [1]\n' + rib.read_text())

@@ -14,6 +14,7 @@ pub mod grid;
 pub mod image;
 pub mod math;
 pub mod prim;
+pub mod program;
 pub mod attributes;
 pub mod camera;
 pub mod hider;

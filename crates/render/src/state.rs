@@ -23,6 +23,7 @@ use crate::math::Bound3;
 use crate::math::{mat4_from_rib, Mat4, Vec3};
 use crate::options::{DisplaySpec, Options, QuantizeSpec};
 use crate::prim::{self, BuildContext, Piece, Shape};
+use crate::program::Programs;
 use crate::shading::{bind, FrameSpaces, Light, ShaderLibrary, ShaderSources, Shaders};
 
 /// How errors are handled (`ErrorHandler`).
@@ -205,6 +206,8 @@ pub struct Renderer<'s> {
     delayed_reports: Arc<Mutex<Vec<DelayedReport>>>,
     /// Whether this renderer reads a delayed archive's expansion.
     expanding: bool,
+    /// The frame's RunProgram helpers (shared with the expansions).
+    programs: Arc<Programs>,
 }
 
 /// The errors of one delayed archive's expansion.
@@ -217,10 +220,18 @@ struct DelayedReport {
     aborted: bool,
 }
 
-/// The state at a `Procedural "DelayedReadArchive"` call: what its
-/// archive is read with when a bucket first needs it.
+/// What a delayed procedural reads when a bucket first needs it.
+enum DelayedSource {
+    /// `DelayedReadArchive`: an archive file.
+    Archive(String),
+    /// `RunProgram`: the RIB a helper program writes for `data`.
+    Program { command: String, data: String, detail: f32 },
+}
+
+/// The state at a delayed `Procedural` call: what its RIB is read with
+/// when a bucket first needs it.
 struct DelayedSnapshot {
-    file: String,
+    source: DelayedSource,
     loc: Option<Loc>,
     path: Vec<u32>,
     config: RenderConfig,
@@ -241,6 +252,7 @@ struct DelayedSnapshot {
     textures: Arc<crate::texture::TextureCache>,
     decls: rib::Declarations,
     reports: Arc<Mutex<Vec<DelayedReport>>>,
+    programs: Arc<Programs>,
 }
 
 /// Collects the errors of an expansion.
@@ -280,7 +292,13 @@ impl DelayedSnapshot {
         r.delayed_path = self.path.clone();
         r.delayed_reports = self.reports.clone();
         r.expanding = true;
-        r.read_archive(&self.file, self.loc.as_ref(), "Procedural");
+        r.programs = self.programs.clone();
+        match &self.source {
+            DelayedSource::Archive(file) => r.read_archive(file, self.loc.as_ref(), "Procedural"),
+            DelayedSource::Program { command, data, detail } => {
+                r.run_program(command, data, *detail, self.loc.as_ref());
+            }
+        }
         let exp = Expansion { prims: std::mem::take(&mut r.prims), delayed: std::mem::take(&mut r.delayed) };
         let (count, aborted) = (r.errors, r.aborted);
         drop(r);
@@ -318,6 +336,7 @@ fn path_list(params: &ParamList, name: &str, old: &[String]) -> Option<Vec<Strin
 impl<'s> Renderer<'s> {
     /// A renderer that hands frames and errors to `sink`.
     pub fn new(sink: &'s mut dyn FrameSink, config: RenderConfig) -> Self {
+        let programs = Arc::new(Programs::new(config.cancel.clone()));
         Renderer {
             sink,
             config,
@@ -352,6 +371,7 @@ impl<'s> Renderer<'s> {
             delayed_path: Vec::new(),
             delayed_reports: Arc::new(Mutex::new(Vec::new())),
             expanding: false,
+            programs,
         }
     }
 
@@ -995,7 +1015,9 @@ impl<'s> Renderer<'s> {
                 // In the world the archive is read when the first bucket
                 // its bound reaches is rendered; elsewhere (an object
                 // definition) at once.
-                Some(file) if self.in_world && self.defining.is_none() => self.delay_archive(file, bound, loc),
+                Some(file) if self.in_world && self.defining.is_none() => {
+                    self.delay(DelayedSource::Archive(file.clone()), bound, loc)
+                }
                 Some(file) => {
                     let file = file.clone();
                     self.read_archive(&file, loc, "Procedural")
@@ -1007,19 +1029,75 @@ impl<'s> Renderer<'s> {
                 "Procedural",
                 format!("\"{pname}\" runs code from the RIB file and is refused; enable it with --allow-procedurals"),
             ),
+            "RunProgram" => match args {
+                [command, data, ..] => {
+                    let detail = self.raster_detail(bound);
+                    let source = DelayedSource::Program { command: command.clone(), data: data.clone(), detail };
+                    if self.in_world && self.defining.is_none() {
+                        self.delay(source, bound, loc);
+                    } else {
+                        self.run_program(command, data, detail, loc);
+                    }
+                }
+                _ => self.error(loc, "Procedural", "RunProgram needs two strings: the program and its data"),
+            },
             other => self.error(loc, "Procedural", format!("procedural \"{other}\" is not supported")),
         }
     }
 
-    /// Queues a delayed archive of object-space `bound`, to be read with
-    /// the state in force now.
-    fn delay_archive(&mut self, file: &str, bound: &[f32; 6], loc: Option<&Loc>) {
+    /// RISpec's `detail` of an object-space bound: the area in pixels of
+    /// its raster bound (RI_INFINITY if it reaches behind the eye).
+    fn raster_detail(&self, bound: &[f32; 6]) -> f32 {
+        let [x0, x1, y0, y1, z0, z1] = *bound;
+        let cb = Bound3::new(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1)).transform(&self.camera_from_object());
+        let camera = Self::frame_camera(&self.frame_options());
+        if camera.is_perspective() && cb.min.z <= 1e-6 {
+            return f32::INFINITY;
+        }
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for i in 0..8 {
+            let c = Vec3::new(
+                if i & 1 == 0 { cb.min.x } else { cb.max.x },
+                if i & 2 == 0 { cb.min.y } else { cb.max.y },
+                if i & 4 == 0 { cb.min.z } else { cb.max.z },
+            );
+            let r = camera.raster(c);
+            lo = lo.min(r);
+            hi = hi.max(r);
+        }
+        let area = (hi.x - lo.x) * (hi.y - lo.y);
+        if area.is_finite() { area.max(0.0) } else { f32::INFINITY }
+    }
+
+    /// Asks the RunProgram helper of `command` for the RIB of `data` and
+    /// reads it here.
+    fn run_program(&mut self, command: &str, data: &str, detail: f32, loc: Option<&Loc>) {
+        if self.archive_depth >= MAX_ARCHIVE_DEPTH {
+            self.error(loc, "Procedural", format!("procedurals nested deeper than {MAX_ARCHIVE_DEPTH} (a cycle?)"));
+            return;
+        }
+        let mut dirs: Vec<PathBuf> = self.options.procedural_path.iter().map(PathBuf::from).collect();
+        dirs.extend(self.base_dir.last().cloned());
+        match self.programs.call(command, &dirs, detail, data) {
+            Ok(rib) => {
+                self.archive_depth += 1;
+                let name = format!("RunProgram \"{command}\"");
+                if let Err(e) = self.read_bytes(&rib, &name) {
+                    self.error(loc, "Procedural", format!("{name}: {e}"));
+                }
+                self.archive_depth -= 1;
+            }
+            Err(why) => self.error(loc, "Procedural", format!("RunProgram \"{command}\": {why}")),
+        }
+    }
+
+    fn delay(&mut self, source: DelayedSource, bound: &[f32; 6], loc: Option<&Loc>) {
         let [x0, x1, y0, y1, z0, z1] = *bound;
         let cb = Bound3::new(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1)).transform(&self.camera_from_object());
         let mut path = self.delayed_path.clone();
         path.push(self.delayed.len() as u32);
         let snap = DelayedSnapshot {
-            file: file.to_string(),
+            source,
             loc: loc.cloned(),
             path,
             config: self.config.clone(),
@@ -1040,6 +1118,7 @@ impl<'s> Renderer<'s> {
             textures: self.textures.clone(),
             decls: self.decls.clone(),
             reports: self.delayed_reports.clone(),
+            programs: self.programs.clone(),
         };
         self.delayed.push(Arc::new(Delayed::new(cb, Box::new(move || snap.expand()))));
     }
@@ -1246,6 +1325,11 @@ impl<'s> Renderer<'s> {
         };
         drop(delayed);
         drop(prims);
+        // The frame's RunProgram helpers are done: their input is closed.
+        let programs = std::mem::replace(&mut self.programs, Arc::new(Programs::new(self.config.cancel.clone())));
+        for problem in programs.finish() {
+            self.error(None, "WorldEnd", problem);
+        }
         if let Some((inst, _)) = imager {
             crate::shading::run_imager(&inst, &mut image, &frame_spaces);
         }

@@ -1279,3 +1279,120 @@ fn spheres_diced_as_the_eye_sees_them_follow_the_cosine_law() {
     let (worst, mean) = cosine_law_errors(f, (0.1, -0.2), 0.3);
     assert!(worst < 0.09 && mean < 0.02, "deviation from the cosine law: largest {worst}, mean {mean}");
 }
+
+/// A RunProgram helper in `dir`: a shell script that logs each request
+/// line to `requests.log` and answers data `a` and `b` with `a` and `b`
+/// of [`delayed_scene`], anything else with nothing.
+#[cfg(unix)]
+fn write_helper(dir: &std::path::Path, a: &str, b: &str) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let script = dir.join("helper.sh");
+    let log = dir.join("requests.log");
+    std::fs::write(dir.join("a.body"), a).expect("write a.body");
+    std::fs::write(dir.join("b.body"), b).expect("write b.body");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\ncd '{d}'\nwhile read detail data; do\n  echo \"$detail $data\" >> '{log}'\n  \
+             case \"$data\" in a|b) cat \"$data.body\";; esac\n  printf '\\377'\ndone\n",
+            d = dir.display(),
+            log = log.display()
+        ),
+    )
+    .expect("write helper.sh");
+    std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).expect("chmod helper.sh");
+    script
+}
+
+#[cfg(unix)]
+fn procedurals_allowed(threads: usize) -> RenderConfig {
+    RenderConfig { threads, allow_procedurals: true, ..Default::default() }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_runprogram_procedural_renders_as_its_geometry_inline() {
+    let dir = archive_dir("runprogram");
+    let inline = delayed_scene(&dir, false);
+    let a = "CoordSysTransform \"pivot\"\nTranslate -0.4 0.1 0\nSphere 0.5 -0.5 0.5 360\nColor 0.2 0.9 0.3\nTranslate 0.9 -0.2 0.5\nSphere 0.45 -0.45 0.45 300\n";
+    let b = "Opacity 0.5 0.5 0.5\nRotate 30 0 0 1\nDisk 0.3 0.8 360\nAttributeBegin\nSurface \"constant\"\nTranslate 0 0 -0.5\nPatch \"bilinear\" \"P\" [-0.3 -0.3 0 0.3 -0.3 0 -0.3 0.3 0 0.3 0.3 0]\nAttributeEnd\n";
+    assert!(inline.contains(a) && inline.contains(b), "the bodies are delayed_scene's");
+    let helper = write_helper(&dir, a, b);
+    let call = |data: &str, bound: &str| format!("Procedural \"RunProgram\" [\"{} --flag\" \"{data}\"] [{bound}]\n", helper.display());
+    let program = delayed_scene(&dir, true)
+        .replace(&format!("Procedural \"DelayedReadArchive\" [\"{}\"] [-2.5 2.5 -2 2 3.5 8]\n", dir.join("a.rib").display()), &call("a", "-2.5 2.5 -2 2 3.5 8"))
+        .replace(&format!("Procedural \"DelayedReadArchive\" [\"{}\"] [-1 1 -1 1 -1 1]\n", dir.join("b.rib").display()), &call("b", "-1 1 -1 1 -1 1"))
+        .replace("Procedural \"DelayedReadArchive\" [\"never-read.rib\"] [20 21 20 21 5 6]\n", &call("never", "20 21 20 21 5 6"));
+    assert_eq!(program.matches("RunProgram").count(), 3, "{program}");
+    let want = render_with(&inline, RenderConfig { threads: 1, ..Default::default() });
+    assert!(want.errors.is_empty(), "{:?}", want.errors);
+    for threads in [1, 2] {
+        let _ = std::fs::remove_file(dir.join("requests.log"));
+        let got = render_with(&program, procedurals_allowed(threads));
+        assert!(got.errors.is_empty(), "{:?}", got.errors);
+        let (w, g) = (&want.frames[0].image, &got.frames[0].image);
+        assert!(w.rgba == g.rgba, "{threads} threads: pixels differ from the inline scene");
+        assert!(w.z == g.z, "{threads} threads: depths differ from the inline scene");
+        // One request per procedural a bucket reached; the one off screen
+        // was never asked for.
+        let log = std::fs::read_to_string(dir.join("requests.log")).expect("the helper logged");
+        let mut data: Vec<&str> = log.lines().map(|l| l.split_once(' ').expect("detail data").1).collect();
+        data.sort_unstable();
+        assert_eq!(data, ["a", "b"], "{log}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_runprogram_request_gives_the_raster_area_of_its_bound_as_detail() {
+    let dir = archive_dir("runprogram-detail");
+    let helper = write_helper(&dir, "Sphere 0.25 -0.25 0.25 360\n", "");
+    // Orthographic, 200 pixels over [-1, 1]: a bound 1 unit wide and 0.5
+    // high covers 100 x 50 pixels.
+    let rib = format!(
+        "{HEADER}WorldBegin\nSurface \"constant\"\nTranslate 0.2 0 5\nProcedural \"RunProgram\" [\"{}\" \"a\"] [-0.5 0.5 -0.25 0.25 -1 1]\nWorldEnd\n",
+        helper.display()
+    );
+    let got = render_with(&rib, procedurals_allowed(2));
+    assert!(got.errors.is_empty(), "{:?}", got.errors);
+    let log = std::fs::read_to_string(dir.join("requests.log")).expect("the helper logged");
+    assert_eq!(log, "5000 a\n");
+    // And its sphere was drawn: coverage of a disk of radius 0.25.
+    let expected = std::f64::consts::PI * 0.0625 / 4.0;
+    let cov = mean(&got.frames[0], 3);
+    assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_failing_runprogram_is_reported_where_it_was_called_and_the_frame_still_renders() {
+    let dir = archive_dir("runprogram-fail");
+    std::fs::write(dir.join("dies.sh"), "#!/bin/sh\nread line\necho 'Sphere 1 -1 1 360'\nexit 4\n").expect("write dies.sh");
+    let rib = format!(
+        "{HEADER}WorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n\
+         Procedural \"RunProgram\" [\"sh {d}/dies.sh\" \"x\"] [-1 1 -1 1 -1 1]\n\
+         Procedural \"RunProgram\" [\"no-such-lichtspiel-helper\" \"x\"] [-1 1 -1 1 -1 1]\n\
+         Procedural \"RunProgram\" [\"only one string\"] [-1 1 -1 1 -1 1]\n\
+         Disk 0 0.5 360\nWorldEnd\n",
+        d = dir.display()
+    );
+    let got = render_with(&rib, procedurals_allowed(2));
+    assert_eq!(got.errors.len(), 3, "{:?}", got.errors);
+    // The malformed call is reported as it is read; the others when the
+    // buckets reach them, in stream order.
+    let e = &got.errors;
+    assert!(e[0].starts_with("t.rib:12:1: error: Procedural: RunProgram needs two strings"), "{}", e[0]);
+    assert!(e[1].starts_with("t.rib:10:1: error: Procedural: RunProgram \"sh"), "{}", e[1]);
+    assert!(e[1].contains("before the \\377") && e[1].contains("exit status: 4"), "{}", e[1]);
+    assert!(e[2].starts_with("t.rib:11:1: error: Procedural:") && e[2].contains("cannot run \"no-such-lichtspiel-helper\""), "{}", e[2]);
+    // The disk rendered; the dead helper's partial answer was not read.
+    let expected = std::f64::consts::PI * 0.25 / 4.0;
+    let cov = mean(&got.frames[0], 3);
+    assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
+    // Refused unless allowed, and then nothing is run.
+    let refused = render_with(&rib, RenderConfig::default());
+    assert!(refused.errors.iter().take(2).all(|e| e.contains("--allow-procedurals")), "{:?}", refused.errors);
+    let _ = std::fs::remove_dir_all(&dir);
+}
