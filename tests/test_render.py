@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -156,6 +157,60 @@ def test_allowed_runprogram_draws_what_its_program_writes(tmp_path: Path) -> Non
     assert refused.returncode == 1
     assert "--allow-procedurals" in refused.stderr
     assert "detail" not in refused.stderr
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_a_dynamicload_plugin_built_with_the_shipped_header_renders(tmp_path: Path) -> None:
+    """The C plugin of the renderer's tests, built against the installed
+    ``ri.h``, gives the same PNG bytes as its geometry written inline."""
+    import shutil
+
+    import lichtspiel
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    assert cc, "this test builds a C plugin: it needs cc"
+    so = tmp_path / "spheres.so"
+    src = REPO / "crates/render/tests/it/plugins/spheres.c"
+    subprocess.run(
+        [cc, "-shared", "-fPIC", "-O2", "-I", lichtspiel.include_dir(), "-o", so, src], check=True
+    )
+    log = tmp_path / "calls.log"
+    head = SCENE.split("WorldBegin")[0].replace("{kind}", "png") + "WorldBegin\n"
+    head += '  Surface "constant"\n  Translate 0 0 5\n'
+    plugin = tmp_path / "plugin.rib"
+    plugin.write_text(
+        head.replace("{out}", os.fspath(tmp_path / "plugin.png"))
+        + f'  Procedural "DynamicLoad" ["{so}" "2 0.5 {log}"] [-1.5 1.5 -1 1 -1 1]\nWorldEnd\n'
+    )
+    inline = tmp_path / "inline.rib"
+    inline.write_text(
+        head.replace("{out}", os.fspath(tmp_path / "inline.png"))
+        + "  AttributeBegin\n  Color 1 0.5 0.25\n  TransformBegin\n  Translate -0.5 0 0\n"
+        '  Sphere 0.5 -0.5 0.5 360 "varying color Cs" [1 0 0 0 1 0 0 0 1 1 1 1]\n'
+        "  TransformEnd\n  AttributeEnd\n"
+        "  AttributeBegin\n  Color 0.25 1 0.5\n  TransformBegin\n  Translate 0.5 0 0\n"
+        "  Sphere 0.5 -0.5 0.5 300\n  TransformEnd\n  AttributeEnd\n"
+        '  Declare "grey" "uniform float"\n'
+        '  Polygon "P" [-1.5 -1 1 1.5 -1 1 1.5 1 1 -1.5 1 1] "grey" [0.5]\nWorldEnd\n'
+    )
+    for rib in (plugin, inline):
+        r = subprocess.run(
+            ["lichtspiel", "render", "--allow-procedurals", "-q", str(rib)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert r.returncode == 0, r.stderr
+        assert "error" not in r.stderr, r.stderr
+    assert (tmp_path / "plugin.png").read_bytes() == (tmp_path / "inline.png").read_bytes()
+    assert sorted(log.read_text().split("\n")[:-1]) == [
+        "free 0-1 0",
+        "free 1-2 0",
+        "subdivide 0-1 6144",
+        "subdivide 1-2 1536",
+    ]
 
 
 def test_statistics_are_printed(tmp_path: Path) -> None:

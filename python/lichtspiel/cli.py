@@ -195,7 +195,8 @@ class _BucketBar:
 @click.option(
     "--allow-procedurals",
     is_flag=True,
-    help='Let Procedural "RunProgram" and "DynamicLoad" run programs named by the RIB.',
+    help='Let Procedural "RunProgram" and "DynamicLoad" run programs and plugins named by '
+    "the RIB (plugins are built with the ri.h in lichtspiel.include_dir()).",
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar or per-frame lines.")
 @click.option(

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod display;
+pub mod dso;
 pub mod filter;
 pub mod grid;
 pub mod image;

@@ -226,6 +226,9 @@ enum DelayedSource {
     Archive(String),
     /// `RunProgram`: the RIB a helper program writes for `data`.
     Program { command: String, data: String, detail: f32 },
+    /// `DynamicLoad` (or a plugin's own `RiProcedural`): what the plugin's
+    /// subdivide function makes.
+    Plugin { proc: Arc<crate::dso::DsoProc>, detail: f32 },
 }
 
 /// The state at a delayed `Procedural` call: what its RIB is read with
@@ -298,6 +301,7 @@ impl DelayedSnapshot {
             DelayedSource::Program { command, data, detail } => {
                 r.run_program(command, data, *detail, self.loc.as_ref());
             }
+            DelayedSource::Plugin { proc, detail } => r.run_plugin(proc, *detail, self.loc.as_ref()),
         }
         let exp = Expansion { prims: std::mem::take(&mut r.prims), delayed: std::mem::take(&mut r.delayed) };
         let (count, aborted) = (r.errors, r.aborted);
@@ -1041,6 +1045,10 @@ impl<'s> Renderer<'s> {
                 }
                 _ => self.error(loc, "Procedural", "RunProgram needs two strings: the program and its data"),
             },
+            "DynamicLoad" => match args {
+                [library, params, ..] => self.dynamic_load(library, params, bound, loc),
+                _ => self.error(loc, "Procedural", "DynamicLoad needs two strings: the plugin and its parameters"),
+            },
             other => self.error(loc, "Procedural", format!("procedural \"{other}\" is not supported")),
         }
     }
@@ -1069,6 +1077,68 @@ impl<'s> Renderer<'s> {
         if area.is_finite() { area.max(0.0) } else { f32::INFINITY }
     }
 
+    fn procedural_dirs(&self) -> Vec<PathBuf> {
+        let mut dirs: Vec<PathBuf> = self.options.procedural_path.iter().map(PathBuf::from).collect();
+        dirs.extend(self.base_dir.last().cloned());
+        dirs
+    }
+
+    fn plugin_context(&self) -> crate::dso::Context {
+        crate::dso::Context { decls: self.decls.clone(), ncolor: self.ncolor, vstep: i32::try_from(self.gs.vstep).unwrap_or(1) }
+    }
+
+    /// `Procedural "DynamicLoad"`: loads the plugin, converts its
+    /// parameters now and subdivides when a bucket reaches the bound.
+    fn dynamic_load(&mut self, library: &str, params: &str, bound: &[f32; 6], loc: Option<&Loc>) {
+        let plugin = match crate::dso::load(library, &self.procedural_dirs()) {
+            Ok(p) => p,
+            Err(why) => return self.error(loc, "Procedural", format!("DynamicLoad: {why}")),
+        };
+        let (proc, collected) = match crate::dso::DsoProc::convert(plugin, params, self.plugin_context()) {
+            Ok(p) => p,
+            Err(why) => return self.error(loc, "Procedural", format!("DynamicLoad \"{library}\": {why}")),
+        };
+        if !collected.calls.is_empty() {
+            self.error(loc, "Procedural", format!("DynamicLoad \"{library}\": Ri calls in ConvertParameters are ignored"));
+        }
+        drop(collected);
+        self.plugin_procedural(proc, bound, loc);
+    }
+
+    /// A plugin's procedural: delayed in the world, else subdivided now.
+    fn plugin_procedural(&mut self, proc: crate::dso::DsoProc, bound: &[f32; 6], loc: Option<&Loc>) {
+        let detail = self.raster_detail(bound);
+        if self.in_world && self.defining.is_none() {
+            self.delay(DelayedSource::Plugin { proc: Arc::new(proc), detail }, bound, loc);
+        } else {
+            self.run_plugin(&proc, detail, loc);
+        }
+    }
+
+    /// Subdivides a plugin's procedural and reads the requests it made.
+    fn run_plugin(&mut self, proc: &crate::dso::DsoProc, detail: f32, loc: Option<&Loc>) {
+        if self.archive_depth >= MAX_ARCHIVE_DEPTH {
+            self.error(loc, "Procedural", format!("procedurals nested deeper than {MAX_ARCHIVE_DEPTH} (a cycle?)"));
+            return;
+        }
+        let collected = proc.subdivide(detail, self.plugin_context());
+        self.decls = collected.decls;
+        for why in collected.errors {
+            self.error(loc, "Procedural", format!("DynamicLoad: {why}"));
+        }
+        self.archive_depth += 1;
+        for call in collected.calls {
+            if self.aborted {
+                break;
+            }
+            match call {
+                crate::dso::Call::Request(r) => self.request(&r, loc),
+                crate::dso::Call::Procedural(p, bound) => self.plugin_procedural(p, &bound, loc),
+            }
+        }
+        self.archive_depth -= 1;
+    }
+
     /// Asks the RunProgram helper of `command` for the RIB of `data` and
     /// reads it here.
     fn run_program(&mut self, command: &str, data: &str, detail: f32, loc: Option<&Loc>) {
@@ -1076,8 +1146,7 @@ impl<'s> Renderer<'s> {
             self.error(loc, "Procedural", format!("procedurals nested deeper than {MAX_ARCHIVE_DEPTH} (a cycle?)"));
             return;
         }
-        let mut dirs: Vec<PathBuf> = self.options.procedural_path.iter().map(PathBuf::from).collect();
-        dirs.extend(self.base_dir.last().cloned());
+        let dirs = self.procedural_dirs();
         match self.programs.call(command, &dirs, detail, data) {
             Ok(rib) => {
                 self.archive_depth += 1;

@@ -1396,3 +1396,91 @@ fn a_failing_runprogram_is_reported_where_it_was_called_and_the_frame_still_rend
     assert!(refused.errors.iter().take(2).all(|e| e.contains("--allow-procedurals")), "{:?}", refused.errors);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Builds the test plugin `src` (in tests/it/plugins) into `out` with the
+/// system C compiler and lichtspiel's ri.h.
+#[cfg(unix)]
+fn build_plugin(src: &str, out: &std::path::Path) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let include = root.join("../../python/lichtspiel/include");
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+    let status = std::process::Command::new(&cc)
+        .args(["-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(&include)
+        .arg("-o")
+        .arg(out)
+        .arg(root.join("tests/it/plugins").join(src))
+        .status()
+        .unwrap_or_else(|e| panic!("the test plugins need a C compiler ({cc}): {e}"));
+    assert!(status.success(), "{cc} failed on {src}");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_dynamicload_plugin_renders_as_its_geometry_inline() {
+    let dir = archive_dir("dynamicload");
+    build_plugin("spheres.c", &dir.join("spheres.so"));
+    let log = dir.join("calls.log");
+    let head = format!("{HEADER}WorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n");
+    let sphere = |x: f32, extra: &str| {
+        format!("TransformBegin\nTranslate {x} 0 0\nSphere 0.25 -0.25 0.25 {extra}\nTransformEnd\n")
+    };
+    let cs = "360 \"varying color Cs\" [1 0 0 0 1 0 0 0 1 1 1 1]";
+    let inline = format!(
+        "{head}AttributeBegin\nColor 1 0.5 0.25\n{}{}AttributeEnd\nAttributeBegin\nColor 0.25 1 0.5\n{}{}AttributeEnd\n\
+         Declare \"grey\" \"uniform float\"\nPolygon \"P\" [-1.5 -1 1 1.5 -1 1 1.5 1 1 -1.5 1 1] \"grey\" [0.5]\nWorldEnd\n",
+        sphere(-0.75, cs),
+        sphere(-0.25, cs),
+        sphere(0.25, "300"),
+        sphere(0.75, "300"),
+    );
+    // Named without ".so", found in the RIB's searchpath.
+    let plugin = format!(
+        "Option \"searchpath\" \"procedural\" [\"{}\"]\n{head}Procedural \"DynamicLoad\" [\"spheres\" \"4 0.25 {}\"] [-1.5 1.5 -1 1 -1 1]\nWorldEnd\n",
+        dir.display(),
+        log.display()
+    );
+    let want = render(&inline);
+    assert!(want.errors.is_empty(), "{:?}", want.errors);
+    assert!(mean(&want.frames[0], 3) > 0.5, "the square covers most of the frame");
+    for threads in [1, 2] {
+        let _ = std::fs::remove_file(&log);
+        let got = render_with(&plugin, procedurals_allowed(threads));
+        assert!(got.errors.is_empty(), "{:?}", got.errors);
+        let (w, g) = (&want.frames[0].image, &got.frames[0].image);
+        assert!(w.rgba == g.rgba, "{threads} threads: pixels differ from the inline scene");
+        assert!(w.z == g.z, "{threads} threads: depths differ from the inline scene");
+        // Each procedural subdivided once at the raster area of its bound
+        // (300 x 200 and 125 x 50 pixels), and freed once.
+        let text = std::fs::read_to_string(&log).expect("the plugin logged");
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines.sort_unstable();
+        assert_eq!(lines, ["free 0-2 0", "free 2-4 0", "subdivide 0-2 60000", "subdivide 2-4 6250"], "{threads} threads");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn dynamicload_errors_name_the_call_and_the_frame_still_renders() {
+    let dir = archive_dir("dynamicload-errors");
+    build_plugin("no_header.c", &dir.join("bare.so"));
+    let rib = format!(
+        "{HEADER}WorldBegin\nSurface \"constant\"\nTranslate 0 0 5\n\
+         Procedural \"DynamicLoad\" [\"{d}/bare.so\" \"\"] [-1 1 -1 1 -1 1]\n\
+         Procedural \"DynamicLoad\" [\"no-such-plugin\" \"\"] [-1 1 -1 1 -1 1]\n\
+         Procedural \"DynamicLoad\" [\"{d}/bare.so\"] [-1 1 -1 1 -1 1]\n\
+         Disk 0 0.5 360\nWorldEnd\n",
+        d = dir.display()
+    );
+    let got = render_with(&rib, procedurals_allowed(2));
+    let e = &got.errors;
+    assert_eq!(e.len(), 3, "{e:?}");
+    assert!(e[0].starts_with("t.rib:10:1: error: Procedural: DynamicLoad: the plugin") && e[0].contains("not built with lichtspiel's ri.h"), "{}", e[0]);
+    assert!(e[1].starts_with("t.rib:11:1: error: Procedural: DynamicLoad: cannot find the plugin \"no-such-plugin\""), "{}", e[1]);
+    assert!(e[2].starts_with("t.rib:12:1: error: Procedural: DynamicLoad needs two strings"), "{}", e[2]);
+    let expected = std::f64::consts::PI * 0.25 / 4.0;
+    let cov = mean(&got.frames[0], 3);
+    assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
