@@ -213,6 +213,33 @@ def test_a_dynamicload_plugin_built_with_the_shipped_header_renders(tmp_path: Pa
     ]
 
 
+def test_cli_crop_tiles_reassemble_the_full_frame(tmp_path: Path) -> None:
+    """--crop renders the window alone (an image of its size); the two
+    halves of a frame, side by side, are the full frame's pixels."""
+    from PIL import Image
+
+    rib = write(tmp_path)
+    rib.write_text(rib.read_text().replace("Disk 0 0.5 360", "Sphere 0.6 -0.6 0.6 360"))
+
+    def run(*crop: str) -> np.ndarray:
+        r = subprocess.run(
+            ["lichtspiel", "render", "-q", *crop, str(rib)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert r.returncode == 0, r.stderr
+        return np.asarray(Image.open(tmp_path / "out.png"))
+
+    full = run()
+    left = run("--crop", "0", "0.5", "0", "1")
+    right = run("--crop", "0.5", "1", "0", "1")
+    assert full.shape == (48, 64, 4)
+    assert left.shape == right.shape == (48, 32, 4)
+    assert full[..., 3].mean() > 50, "the sphere is in the frame"
+    assert np.array_equal(np.concatenate([left, right], axis=1), full)
+
+
 def test_statistics_are_printed(tmp_path: Path) -> None:
     rib = write(tmp_path)
     rib.write_text('Option "statistics" "endofframe" [1]\n' + rib.read_text())
