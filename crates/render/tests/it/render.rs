@@ -1484,3 +1484,24 @@ fn dynamicload_errors_name_the_call_and_the_frame_still_renders() {
     assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[cfg(unix)]
+#[test]
+fn a_plugin_hands_on_to_the_builtin_delayed_archive() {
+    let dir = archive_dir("dynamicload-archive");
+    build_plugin("archive.c", &dir.join("archive.so"));
+    std::fs::write(dir.join("disk.rib"), "Disk 0 0.5 360\nSphere 0.3 -0.3 0.3 360\n").expect("write disk.rib");
+    let head = format!("{HEADER}WorldBegin\nSurface \"constant\"\nTranslate 0.1 0 5\n");
+    let plugin = format!("{head}Procedural \"DynamicLoad\" [\"{d}/archive\" \"{d}/disk.rib\"] [-1 1 -1 1 -1 1]\nWorldEnd\n", d = dir.display());
+    let inline = format!("{head}Color 0.25 0.5 1\nDisk 0 0.5 360\nSphere 0.3 -0.3 0.3 360\nWorldEnd\n");
+    let want = render(&inline);
+    let got = render_with(&plugin, procedurals_allowed(2));
+    assert!(want.errors.is_empty() && got.errors.is_empty(), "{:?} {:?}", want.errors, got.errors);
+    assert!(want.frames[0].image.rgba == got.frames[0].image.rgba, "pixels differ from the inline scene");
+    // The plugin's procedural and the archive it named, both expanded.
+    assert_eq!(archive_counts(&got.frames[0]), (2, 2));
+    let expected = std::f64::consts::PI * 0.25 / 4.0;
+    let cov = mean(&got.frames[0], 3);
+    assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
