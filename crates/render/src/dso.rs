@@ -34,7 +34,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, LazyLock, Mutex};
 
-use rib::{BasisSpec, Class, Decl, Declarations, Handle, Param, ParamList, Request, Type, Value};
+use crate::prim::patch::{PatchMesh, Spline1};
+use crate::prim::ClassCounts;
+use glam::Mat4;
+use rib::{BasisSpec, Decl, Declarations, Handle, Param, ParamList, Request, Type, Value};
 
 type RtInt = i32;
 type RtFloat = f32;
@@ -99,6 +102,9 @@ pub struct Api {
     patch_v: extern "C" fn(RtToken, RtInt, Tokens, Values),
     points_v: extern "C" fn(RtInt, RtInt, Tokens, Values),
     curves_v: extern "C" fn(RtToken, RtInt, *const RtInt, RtToken, RtInt, Tokens, Values),
+    patch_mesh_v: extern "C" fn(RtToken, RtInt, RtToken, RtInt, RtToken, RtInt, Tokens, Values),
+    #[allow(clippy::type_complexity)]
+    nu_patch_v: extern "C" fn(RtInt, RtInt, *const f32, f32, f32, RtInt, RtInt, *const f32, f32, f32, RtInt, Tokens, Values),
     read_archive_v: extern "C" fn(RtToken, RtPointer, RtInt, Tokens, Values),
     procedural: extern "C" fn(RtPointer, *const f32, Option<SubdivFn>, Option<FreeFn>),
     proc_delayed_read_archive: SubdivFn,
@@ -153,6 +159,8 @@ static API: Api = Api {
     patch_v,
     points_v,
     curves_v,
+    patch_mesh_v,
+    nu_patch_v,
     read_archive_v,
     procedural,
     proc_delayed_read_archive,
@@ -259,8 +267,9 @@ pub struct Context {
     pub decls: Declarations,
     /// Components of a color.
     pub ncolor: usize,
-    /// The current v step of the basis (for cubic curves).
-    pub vstep: i32,
+    /// The current u and v steps of the basis (for patch meshes and
+    /// cubic curves).
+    pub steps: (i32, i32),
 }
 
 /// A call a plugin made.
@@ -322,7 +331,8 @@ struct Collector {
     plugin: Arc<Plugin>,
     calls: Vec<Call>,
     ctx: Context,
-    vsteps: Vec<i32>,
+    /// The basis steps saved by each open AttributeBegin.
+    saved_steps: Vec<(i32, i32)>,
     errors: Vec<String>,
 }
 
@@ -332,7 +342,7 @@ thread_local! {
 
 /// Runs `f` (a call into `plugin`) collecting the Ri calls it makes.
 fn collect<T>(plugin: &Arc<Plugin>, ctx: Context, f: impl FnOnce() -> T) -> (T, Collected) {
-    let c = Collector { plugin: plugin.clone(), calls: Vec::new(), ctx, vsteps: Vec::new(), errors: Vec::new() };
+    let c = Collector { plugin: plugin.clone(), calls: Vec::new(), ctx, saved_steps: Vec::new(), errors: Vec::new() };
     let outer = COLLECTOR.with(|slot| slot.replace(Some(c)));
     let out = f();
     let c = COLLECTOR.with(|slot| slot.replace(outer));
@@ -359,29 +369,7 @@ fn push(r: Request) {
     with(|c| c.calls.push(Call::Request(r)));
 }
 
-/// How many values each class of a primitive variable holds.
-#[derive(Clone, Copy)]
-struct Counts {
-    uniform: usize,
-    varying: usize,
-    vertex: usize,
-    facevarying: usize,
-}
-
-impl Counts {
-    const ONE: Counts = Counts { uniform: 1, varying: 1, vertex: 1, facevarying: 1 };
-    const QUADRIC: Counts = Counts { uniform: 1, varying: 4, vertex: 4, facevarying: 4 };
-
-    fn of(&self, class: Class) -> usize {
-        match class {
-            Class::Constant => 1,
-            Class::Uniform => self.uniform,
-            Class::Varying => self.varying,
-            Class::Vertex => self.vertex,
-            Class::FaceVarying | Class::FaceVertex => self.facevarying,
-        }
-    }
-}
+const ONE: ClassCounts = ClassCounts { uniform: 1, varying: 1, vertex: 1, facevarying: 1 };
 
 /// `n` values from a C array.
 ///
@@ -425,7 +413,7 @@ static NEXT_HANDLE: AtomicUsize = AtomicUsize::new(1);
 
 impl Collector {
     /// A parameter list from the binding's arrays, each sized by its class.
-    fn params(&mut self, n: RtInt, tokens: Tokens, values: Values, counts: Counts) -> ParamList {
+    fn params(&mut self, n: RtInt, tokens: Tokens, values: Values, counts: ClassCounts) -> ParamList {
         let n = count(n);
         // SAFETY: the binding gives `n` tokens and `n` values.
         let (tokens, values) = unsafe { (array(tokens, n), array(values, n)) };
@@ -462,29 +450,47 @@ impl Collector {
         list
     }
 
-    fn vstep(&self) -> i32 {
-        self.vsteps.last().copied().unwrap_or(self.ctx.vstep)
+    /// The basis steps as usizes (at least 1).
+    fn steps(&self) -> (usize, usize) {
+        (count(self.ctx.steps.0).max(1), count(self.ctx.steps.1).max(1))
     }
 }
 
 /// Pushes a primitive made from the parameter list.
-fn prim(n: RtInt, tokens: Tokens, values: Values, counts: impl FnOnce(&Collector) -> Counts, make: impl FnOnce(ParamList) -> Request) {
-    with(|c| {
-        let counts = counts(c);
-        let params = c.params(n, tokens, values, counts);
-        c.calls.push(Call::Request(make(params)));
+fn prim(n: RtInt, tokens: Tokens, values: Values, counts: impl FnOnce(&Collector) -> ClassCounts, make: impl FnOnce(ParamList) -> Request) {
+    checked_prim(n, tokens, values, |c| Ok(counts(c)), make);
+}
+
+/// As [`prim`], for a primitive whose topology may be wrong: then its
+/// parameters are not read (their sizes are unknown) and the call is
+/// reported and dropped.
+fn checked_prim(
+    n: RtInt,
+    tokens: Tokens,
+    values: Values,
+    counts: impl FnOnce(&Collector) -> Result<ClassCounts, String>,
+    make: impl FnOnce(ParamList) -> Request,
+) {
+    with(|c| match counts(c) {
+        Ok(counts) => {
+            let params = c.params(n, tokens, values, counts);
+            c.calls.push(Call::Request(make(params)));
+        }
+        Err(why) => c.errors.push(why),
     });
 }
 
 extern "C" fn attribute_begin() {
     with(|c| {
-        c.vsteps.push(c.vstep());
+        c.saved_steps.push(c.ctx.steps);
         c.calls.push(Call::Request(Request::AttributeBegin {}));
     });
 }
 extern "C" fn attribute_end() {
     with(|c| {
-        c.vsteps.pop();
+        if let Some(steps) = c.saved_steps.pop() {
+            c.ctx.steps = steps;
+        }
         c.calls.push(Call::Request(Request::AttributeEnd {}));
     });
 }
@@ -572,11 +578,7 @@ extern "C" fn matte(on: RtBoolean) {
 extern "C" fn basis(u: *const f32, ustep: RtInt, v: *const f32, vstep: RtInt) {
     let (Some(ub), Some(vb)) = (matrix(u), matrix(v)) else { return };
     with(|c| {
-        if let Some(last) = c.vsteps.last_mut() {
-            *last = vstep;
-        } else {
-            c.ctx.vstep = vstep;
-        }
+        c.ctx.steps = (ustep, vstep);
         c.calls.push(Call::Request(Request::Basis {
             ubasis: BasisSpec::Matrix(Box::new(ub)),
             ustep,
@@ -614,7 +616,7 @@ extern "C" fn object_instance(h: RtPointer) {
 fn shader_like(name: RtToken, n: RtInt, t: Tokens, v: Values, make: impl FnOnce(String, ParamList) -> Request) {
     // SAFETY: a NUL-ended string.
     let name = unsafe { string(name) };
-    prim(n, t, v, |_| Counts::ONE, |params| make(name, params));
+    prim(n, t, v, |_| ONE, |params| make(name, params));
 }
 extern "C" fn attribute_v(name: RtToken, n: RtInt, t: Tokens, v: Values) {
     shader_like(name, n, t, v, |name, params| Request::Attribute { name, params });
@@ -634,13 +636,13 @@ extern "C" fn light_source_v(name: RtToken, n: RtInt, t: Tokens, v: Values) -> R
     h as RtPointer
 }
 extern "C" fn sphere_v(radius: f32, zmin: f32, zmax: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Sphere { radius, zmin, zmax, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Sphere { radius, zmin, zmax, thetamax, params });
 }
 extern "C" fn cone_v(height: f32, radius: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Cone { height, radius, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Cone { height, radius, thetamax, params });
 }
 extern "C" fn cylinder_v(radius: f32, zmin: f32, zmax: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Cylinder { radius, zmin, zmax, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Cylinder { radius, zmin, zmax, thetamax, params });
 }
 fn point(p: *const f32) -> [f32; 3] {
     // SAFETY: an RtPoint is 3 floats.
@@ -649,32 +651,32 @@ fn point(p: *const f32) -> [f32; 3] {
 }
 extern "C" fn hyperboloid_v(p1: *const f32, p2: *const f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
     let (point1, point2) = (point(p1), point(p2));
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Hyperboloid { point1, point2, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Hyperboloid { point1, point2, thetamax, params });
 }
 extern "C" fn paraboloid_v(rmax: f32, zmin: f32, zmax: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Paraboloid { rmax, zmin, zmax, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Paraboloid { rmax, zmin, zmax, thetamax, params });
 }
 extern "C" fn disk_v(height: f32, radius: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Disk { height, radius, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Disk { height, radius, thetamax, params });
 }
 extern "C" fn torus_v(majorradius: f32, minorradius: f32, phimin: f32, phimax: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {
-    prim(n, t, v, |_| Counts::QUADRIC, |params| Request::Torus { majorradius, minorradius, phimin, phimax, thetamax, params });
+    prim(n, t, v, |_| ClassCounts::QUADRIC, |params| Request::Torus { majorradius, minorradius, phimin, phimax, thetamax, params });
 }
 extern "C" fn polygon_v(nverts: RtInt, n: RtInt, t: Tokens, v: Values) {
     let k = count(nverts);
-    prim(n, t, v, |_| Counts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::Polygon { params });
+    prim(n, t, v, |_| ClassCounts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::Polygon { params });
 }
 extern "C" fn general_polygon_v(nloops: RtInt, nverts: *const RtInt, n: RtInt, t: Tokens, v: Values) {
     // SAFETY: `nloops` vertex counts.
     let nvertices = unsafe { array(nverts, count(nloops)) };
     let k = sum(&nvertices);
-    prim(n, t, v, |_| Counts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::GeneralPolygon { nvertices, params });
+    prim(n, t, v, |_| ClassCounts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::GeneralPolygon { nvertices, params });
 }
 /// Counts of a polygon mesh: faces, shared vertices (one more than the
 /// largest index) and face corners.
-fn mesh_counts(faces: usize, vertices: &[RtInt], corners: usize) -> Counts {
+fn mesh_counts(faces: usize, vertices: &[RtInt], corners: usize) -> ClassCounts {
     let shared = vertices.iter().map(|&i| count(i) + 1).max().unwrap_or(0);
-    Counts { uniform: faces, varying: shared, vertex: shared, facevarying: corners }
+    ClassCounts { uniform: faces, varying: shared, vertex: shared, facevarying: corners }
 }
 extern "C" fn points_polygons_v(npolys: RtInt, nverts: *const RtInt, verts: *const RtInt, n: RtInt, t: Tokens, v: Values) {
     // SAFETY: `npolys` vertex counts, then as many indices as they sum to.
@@ -701,39 +703,93 @@ extern "C" fn patch_v(ty: RtToken, n: RtInt, t: Tokens, v: Values) {
     // SAFETY: a NUL-ended string.
     let patch_type = unsafe { string(ty) };
     let vertex = if patch_type == "bicubic" { 16 } else { 4 };
-    prim(n, t, v, |_| Counts { uniform: 1, varying: 4, vertex, facevarying: 4 }, |params| Request::Patch { patch_type, params });
+    prim(n, t, v, |_| ClassCounts { uniform: 1, varying: 4, vertex, facevarying: 4 }, |params| Request::Patch { patch_type, params });
 }
 extern "C" fn points_v(npoints: RtInt, n: RtInt, t: Tokens, v: Values) {
     let k = count(npoints);
-    prim(n, t, v, |_| Counts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::Points { params });
+    prim(n, t, v, |_| ClassCounts { uniform: 1, varying: k, vertex: k, facevarying: k }, |params| Request::Points { params });
 }
 extern "C" fn curves_v(ty: RtToken, ncurves: RtInt, nverts: *const RtInt, wrap: RtToken, n: RtInt, t: Tokens, v: Values) {
     // SAFETY: NUL-ended strings and `ncurves` vertex counts.
     let (curve_type, wrap, nvertices) = unsafe { (string(ty), string(wrap), array(nverts, count(ncurves))) };
-    let vertex = sum(&nvertices);
     let periodic = wrap == "periodic";
-    let counts = |c: &Collector| {
-        let step = count(c.vstep()).max(1);
-        let varying = if curve_type == "cubic" {
-            nvertices
-                .iter()
-                .map(|&k| {
-                    let k = count(k);
-                    if periodic { k / step } else { k.saturating_sub(4) / step + 2 }
-                })
-                .sum()
-        } else {
-            vertex
-        };
-        Counts { uniform: nvertices.len(), varying, vertex, facevarying: varying }
+    let counts = |c: &Collector| -> Result<ClassCounts, String> {
+        let (_, vstep) = c.steps();
+        let mut splines = Vec::with_capacity(nvertices.len());
+        for (i, &k) in nvertices.iter().enumerate() {
+            let what = format!("Curves (curve {i})");
+            let s = match curve_type.as_str() {
+                "cubic" => Spline1::cubic(count(k), &Mat4::IDENTITY, vstep, periodic, &what),
+                _ => Spline1::linear(count(k), periodic, &what),
+            };
+            splines.push(s.map_err(|e| e.to_string())?);
+        }
+        let vertex = splines.iter().map(|s| s.len()).sum();
+        let varying = splines.iter().map(|s| s.nvarying()).sum();
+        Ok(ClassCounts { uniform: splines.len(), varying, vertex, facevarying: varying })
     };
-    let (ct, w) = (curve_type.clone(), wrap.clone());
-    prim(n, t, v, counts, |params| Request::Curves { curve_type: ct, nvertices: nvertices.clone(), wrap: w, params });
+    let (ct, w, nv) = (curve_type.clone(), wrap.clone(), nvertices.clone());
+    checked_prim(n, t, v, counts, |params| Request::Curves { curve_type: ct, nvertices: nv, wrap: w, params });
+}
+extern "C" fn patch_mesh_v(ty: RtToken, nu: RtInt, uwrap: RtToken, nv: RtInt, vwrap: RtToken, n: RtInt, t: Tokens, v: Values) {
+    // SAFETY: NUL-ended strings.
+    let (patch_type, uwrap, vwrap) = unsafe { (string(ty), string(uwrap), string(vwrap)) };
+    let counts = |c: &Collector| -> Result<ClassCounts, String> {
+        let (us, vs) = c.steps();
+        let (uw, vw) = (uwrap == "periodic", vwrap == "periodic");
+        let (u, v) = if patch_type == "bicubic" {
+            (Spline1::cubic(count(nu), &Mat4::IDENTITY, us, uw, "PatchMesh"), Spline1::cubic(count(nv), &Mat4::IDENTITY, vs, vw, "PatchMesh"))
+        } else {
+            (Spline1::linear(count(nu), uw, "PatchMesh"), Spline1::linear(count(nv), vw, "PatchMesh"))
+        };
+        Ok(PatchMesh::counts_of(&u.map_err(|e| e.to_string())?, &v.map_err(|e| e.to_string())?))
+    };
+    let (pt, uw, vw) = (patch_type.clone(), uwrap.clone(), vwrap.clone());
+    checked_prim(n, t, v, counts, |params| Request::PatchMesh { patch_type: pt, nu, uwrap: uw, nv, vwrap: vw, params });
+}
+#[allow(clippy::too_many_arguments)]
+extern "C" fn nu_patch_v(
+    nu: RtInt,
+    uorder: RtInt,
+    uknot: *const f32,
+    umin: f32,
+    umax: f32,
+    nv: RtInt,
+    vorder: RtInt,
+    vknot: *const f32,
+    vmin: f32,
+    vmax: f32,
+    n: RtInt,
+    t: Tokens,
+    v: Values,
+) {
+    // SAFETY: nu + uorder and nv + vorder knots.
+    let (uk, vk) = unsafe { (array(uknot, count(nu) + count(uorder)), array(vknot, count(nv) + count(vorder))) };
+    let counts = |_: &Collector| -> Result<ClassCounts, String> {
+        if uorder < 1 || vorder < 1 || nu < uorder || nv < vorder {
+            return Err(format!("NuPatch: {nu} x {nv} control points cannot make a patch of order {uorder} x {vorder}"));
+        }
+        let (su, sv) = (count(nu - uorder + 1), count(nv - vorder + 1));
+        Ok(ClassCounts { uniform: su * sv, varying: (su + 1) * (sv + 1), vertex: count(nu) * count(nv), facevarying: (su + 1) * (sv + 1) })
+    };
+    checked_prim(n, t, v, counts, |params| Request::NuPatch {
+        nu,
+        uorder,
+        uknot: uk,
+        umin,
+        umax,
+        nv,
+        vorder,
+        vknot: vk,
+        vmin,
+        vmax,
+        params,
+    });
 }
 extern "C" fn read_archive_v(name: RtToken, _callback: RtPointer, n: RtInt, t: Tokens, v: Values) {
     // SAFETY: a NUL-ended string.
     let name = unsafe { string(name) };
-    prim(n, t, v, |_| Counts::ONE, |params| Request::ReadArchive { name, params });
+    prim(n, t, v, |_| ONE, |params| Request::ReadArchive { name, params });
 }
 extern "C" fn procedural(data: RtPointer, bound: *const f32, subdivide: Option<SubdivFn>, free: Option<FreeFn>) {
     // SAFETY: an RtBound is 6 floats.

@@ -162,6 +162,54 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// Where dP/du x dP/dv vanishes — the pole of a sphere, the apex of a
+    /// cone or paraboloid, the centre of a disk — takes Ng from the next
+    /// vertex along v towards the grid's inside (down from the first row,
+    /// up from any other), else along u: the normal a vanishing step away.
+    /// A zero Ng would shade the point as if unlit. A vertex counts as
+    /// degenerate when its |Ng| is under 1e-6 of that neighbour's, so that
+    /// the windows of a grid (poles lie on its first or last row) decide
+    /// as the whole grid does.
+    pub fn fix_degenerate_normals(&mut self) {
+        let (nu, nv) = (self.nu, self.nv);
+        if nu * nv != self.ng.len() {
+            return;
+        }
+        // Most grids have none: then no vertex is under 1e-6 of the largest.
+        let (x, y, z) = self.ng.xyz();
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        for ((x, y), z) in x.iter().zip(y).zip(z) {
+            let l = x * x + y * y + z * z;
+            lo = lo.min(l);
+            hi = hi.max(l);
+        }
+        if lo > hi * 1e-12 {
+            return;
+        }
+        let orig = self.ng.clone();
+        for j in 0..nv {
+            let step: isize = if j == 0 { 1 } else { -1 };
+            for i in 0..nu {
+                let k = j * nu + i;
+                let l = orig.get(k).length_squared();
+                let (i, j) = (i as isize, j as isize);
+                for (ci, cj) in [(i, j + step), (i, j - step), (i + 1, j), (i - 1, j)] {
+                    if ci < 0 || cj < 0 || ci >= nu as isize || cj >= nv as isize {
+                        continue;
+                    }
+                    let m = orig.get(cj as usize * nu + ci as usize);
+                    let lm = m.length_squared();
+                    if lm > 0.0 && lm.is_finite() {
+                        if l <= lm * 1e-12 {
+                            self.ng.set(k, m);
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+    }
+
     /// Number of vertices.
     pub fn len(&self) -> usize {
         self.nu * self.nv

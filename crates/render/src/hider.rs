@@ -2092,6 +2092,7 @@ impl<'a> BucketState<'a> {
                 ngy[k] = sign * (az * bx - bz * ax);
                 ngz[k] = sign * (ax * by - bx * ay);
             }
+            grid.fix_degenerate_normals();
             if grid.has_n {
                 transform_planes(&Mat4::from_mat3(nm), &mut grid.n, false);
             } else {

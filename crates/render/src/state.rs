@@ -1084,7 +1084,11 @@ impl<'s> Renderer<'s> {
     }
 
     fn plugin_context(&self) -> crate::dso::Context {
-        crate::dso::Context { decls: self.decls.clone(), ncolor: self.ncolor, vstep: i32::try_from(self.gs.vstep).unwrap_or(1) }
+        crate::dso::Context {
+            decls: self.decls.clone(),
+            ncolor: self.ncolor,
+            steps: (i32::try_from(self.gs.ustep).unwrap_or(1), i32::try_from(self.gs.vstep).unwrap_or(1)),
+        }
     }
 
     /// `Procedural "DynamicLoad"`: loads the plugin, converts its

@@ -146,6 +146,9 @@ typedef struct LsRiApi {
     RtVoid (*PatchV)(RtToken, RtInt, RtToken[], RtPointer[]);
     RtVoid (*PointsV)(RtInt, RtInt, RtToken[], RtPointer[]);
     RtVoid (*CurvesV)(RtToken, RtInt, RtInt[], RtToken, RtInt, RtToken[], RtPointer[]);
+    RtVoid (*PatchMeshV)(RtToken, RtInt, RtToken, RtInt, RtToken, RtInt, RtToken[], RtPointer[]);
+    RtVoid (*NuPatchV)(RtInt, RtInt, RtFloat[], RtFloat, RtFloat, RtInt, RtInt, RtFloat[], RtFloat, RtFloat,
+                       RtInt, RtToken[], RtPointer[]);
     RtVoid (*ReadArchiveV)(RtToken, RtArchiveCallback, RtInt, RtToken[], RtPointer[]);
     RtVoid (*Procedural)(RtPointer, RtBound, RtProcSubdivFunc, RtProcFreeFunc);
     RtProcSubdivFunc ProcDelayedReadArchive;
@@ -323,6 +326,22 @@ static inline RtVoid RiCurvesV(RtToken type, RtInt nc, RtInt nv[], RtToken wrap,
 static inline RtVoid RiCurves(RtToken type, RtInt nc, RtInt nv[], RtToken wrap, ...) {
     LS_RI_GATHER(wrap, n, t, v);
     LsRiApiPointer->CurvesV(type, nc, nv, wrap, n, t, v);
+}
+static inline RtVoid RiPatchMeshV(RtToken type, RtInt nu, RtToken uw, RtInt nv, RtToken vw, RtInt n, RtToken t[], RtPointer v[]) {
+    LsRiApiPointer->PatchMeshV(type, nu, uw, nv, vw, n, t, v);
+}
+static inline RtVoid RiPatchMesh(RtToken type, RtInt nu, RtToken uw, RtInt nv, RtToken vw, ...) {
+    LS_RI_GATHER(vw, n, t, v);
+    LsRiApiPointer->PatchMeshV(type, nu, uw, nv, vw, n, t, v);
+}
+static inline RtVoid RiNuPatchV(RtInt nu, RtInt uo, RtFloat uk[], RtFloat umin, RtFloat umax, RtInt nv, RtInt vo,
+                                RtFloat vk[], RtFloat vmin, RtFloat vmax, RtInt n, RtToken t[], RtPointer v[]) {
+    LsRiApiPointer->NuPatchV(nu, uo, uk, umin, umax, nv, vo, vk, vmin, vmax, n, t, v);
+}
+static inline RtVoid RiNuPatch(RtInt nu, RtInt uo, RtFloat uk[], RtFloat umin, RtFloat umax, RtInt nv, RtInt vo,
+                               RtFloat vk[], RtFloat vmin, RtFloat vmax, ...) {
+    LS_RI_GATHER(vmax, n, t, v);
+    LsRiApiPointer->NuPatchV(nu, uo, uk, umin, umax, nv, vo, vk, vmin, vmax, n, t, v);
 }
 static inline RtVoid RiReadArchiveV(RtToken name, RtArchiveCallback cb, RtInt n, RtToken t[], RtPointer v[]) {
     LsRiApiPointer->ReadArchiveV(name, cb, n, t, v);

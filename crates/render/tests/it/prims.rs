@@ -217,7 +217,9 @@ fn assert_normals(label: &str, s: &dyn Surface, outward: impl Fn(Vec3, Vec3) -> 
     let mut checked = 0;
     for k in 0..g.len() {
         let (p, n) = (g.p.get(k), g.ng.get(k));
-        if n.length() > 1e-4 {
+        // On the axis (a cone's apex) "outward" is not defined.
+        let on_axis = p.x.abs() < 1e-6 && p.y.abs() < 1e-6;
+        if n.length() > 1e-4 && !on_axis {
             assert!(outward(p, n) > 0.0, "{label}: normal {n:?} at {p:?} points the wrong way");
             checked += 1;
         }

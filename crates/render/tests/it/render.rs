@@ -1505,3 +1505,100 @@ fn a_plugin_hands_on_to_the_builtin_delayed_archive() {
     assert!((cov - expected).abs() / expected < 0.005, "coverage {cov} vs {expected}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The requests of tests/it/plugins/shapes.c, written as RIB.
+const SHAPES_INLINE: &str = r#"LightSource "distantlight" "L1" "intensity" 0.75 "from" [0 0 -1] "to" [0 0 0]
+LightSource "ambientlight" "L2" "intensity" 0.25
+Surface "matte" "Kd" 1
+TransformBegin Translate -0.75 0.75 0 Cone 0.25 0.2 360 "varying color Cs" [1 0 0 0 1 0 0 0 1 1 1 0] TransformEnd
+TransformBegin Translate -0.25 0.75 0 Rotate 90 1 0 0 Cylinder 0.2 -0.2 0.2 270 TransformEnd
+TransformBegin Translate 0.25 0.75 0 Disk 0 0.2 360 TransformEnd
+TransformBegin Translate 0.75 0.75 0 Torus 0.15 0.0625 0 360 360 TransformEnd
+TransformBegin Translate -0.75 0.25 0 Hyperboloid 0.2 -0.1 -0.1 0.1 0.2 0.1 360 TransformEnd
+TransformBegin Translate -0.25 0.25 0 Paraboloid 0.2 0 0.25 360 TransformEnd
+TransformBegin Translate 0.25 0.25 0 Polygon "P" [-0.2 -0.2 0 0.2 -0.2 0 0.25 0.2 0 -0.2 0.2 0] "varying color Cs" [1 0 0 0 1 0 0 0 1 1 1 0] TransformEnd
+TransformBegin Translate 0.75 0.25 0 GeneralPolygon [4 4] "P" [-0.2 -0.2 0 0.2 -0.2 0 0.2 0.2 0 -0.2 0.2 0 -0.1 -0.1 0 -0.1 0.1 0 0.1 0.1 0 0.1 -0.1 0] TransformEnd
+TransformBegin Translate -0.75 -0.25 0 PointsPolygons [3 3 3] [0 1 2 0 2 3 0 3 4] "P" [0 0 0 0.2 0 0 0 0.2 0 -0.2 0 0 0 -0.2 0] "uniform float s" [0.25 0.5 1] TransformEnd
+TransformBegin Translate -0.25 -0.25 0 PointsGeneralPolygons [2] [4 4] [0 1 2 3 4 5 6 7] "P" [-0.2 -0.2 0 0.2 -0.2 0 0.2 0.2 0 -0.2 0.2 0 -0.1 -0.1 0 -0.1 0.1 0 0.1 0.1 0 0.1 -0.1 0] TransformEnd
+TransformBegin Translate 0.25 -0.25 0 Patch "bilinear" "P" [-0.2 -0.2 0 0.2 -0.2 0.1 -0.2 0.2 0.1 0.2 0.2 0] TransformEnd
+AttributeBegin Translate 0.75 -0.25 0
+Basis "catmull-rom" 1 "catmull-rom" 1
+PatchMesh "bicubic" 5 "nonperiodic" 4 "nonperiodic" "P" [MESH] "varying color Cs" [1 0 0 0 1 0 0 0 1 1 1 0 0 1 1 1 0 1]
+Translate -1.5 -0.5 -0.5
+Curves "cubic" [6] "nonperiodic" "P" [-0.2 -0.2 0 -0.2 -0.2 0 0.2 -0.1 0 -0.2 0.1 0 0.2 0.2 0 0.2 0.2 0] "width" [0.02 0.04 0.04 0.02]
+AttributeEnd
+TransformBegin Translate -0.25 -0.75 0 NuPatch 4 4 [0 0 0 0 1 1 1 1] 0 1 4 4 [0 0 0 0 1 1 1 1] 0 1 "P" [NURB] TransformEnd
+TransformBegin Translate 0.25 -0.75 0 Points "P" [-0.1 0 0 0 0.1 0 0.1 0 0] "constantwidth" 0.05 TransformEnd
+AttributeBegin Translate 0.75 -0.75 0 Illuminate "L1" 0 Sphere 0.2 -0.2 0.2 360 AttributeEnd
+"#;
+
+#[cfg(unix)]
+#[test]
+fn every_primitive_a_plugin_can_make_renders_as_it_would_inline() {
+    let dir = archive_dir("dynamicload-shapes");
+    build_plugin("shapes.c", &dir.join("shapes.so"));
+    // The control points as the plugin computes them (in f32).
+    let mut mesh = Vec::new();
+    for v in 0..4 {
+        for u in 0..5 {
+            let z = if (u + v) % 2 == 1 { 0.0625f32 } else { 0.0 };
+            mesh.push(format!("{} {} {z}", -0.3f32 + 0.15f32 * u as f32, -0.3f32 + 0.2f32 * v as f32));
+        }
+    }
+    let mut nurb = Vec::new();
+    for v in 0..4 {
+        for u in 0..4 {
+            let z = if (u == 1 || u == 2) && (v == 1 || v == 2) { -0.125f32 } else { 0.0 };
+            nurb.push(format!("{} {} {z}", -0.2f32 + 0.125f32 * u as f32, -0.2f32 + 0.125f32 * v as f32));
+        }
+    }
+    let body = SHAPES_INLINE.replace("MESH", &mesh.join(" ")).replace("NURB", &nurb.join(" "));
+    let head = format!("{HEADER}WorldBegin\nTranslate 0 0 5\n");
+    let inline = format!("{head}{body}WorldEnd\n");
+    let plugin = format!("{head}Procedural \"DynamicLoad\" [\"{}/shapes.so\" \"\"] [-1 1 -1 1 -1 1]\nWorldEnd\n", dir.display());
+    let want = render(&inline);
+    assert!(want.errors.is_empty(), "{:?}", want.errors);
+    let got = render_with(&plugin, procedurals_allowed(2));
+    assert!(got.errors.is_empty(), "{:?}", got.errors);
+    let (w, g) = (&want.frames[0].image, &got.frames[0].image);
+    let differ = w.rgba.iter().zip(&g.rgba).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "values differ from the inline scene");
+    assert!(mean(&want.frames[0], 3) > 0.15, "the shapes are drawn: {}", mean(&want.frames[0], 3));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Where dP/du x dP/dv vanishes (a disk's centre, a paraboloid's apex, a
+/// cone's apex, a sphere's pole diced on its lattice) the surface is still
+/// shaded with its normal: under a distant light from the eye a disk is
+/// uniformly lit (cos-law value 1) right through its centre, and a
+/// paraboloid's apex, facing the light, is as bright as anything on it.
+#[test]
+fn degenerate_points_are_shaded_with_the_surface_normal() {
+    let light = "LightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [0 0 1] \"intensity\" 1\nSurface \"matte\" \"Ka\" 0 \"Kd\" 1\n";
+    let rib = format!("{HEADER}WorldBegin\n{light}Translate 0 0 5\nDisk 0 0.8 360\nWorldEnd\n");
+    let c = render(&rib);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let fb = &c.frames[0].image;
+    let px = |x: usize, y: usize| fb.rgba[(y * fb.width + x) * 4];
+    // Every pixel well inside the disk (radius 80 pixels), the centre too.
+    let mut darkest = f32::INFINITY;
+    for y in 40..160 {
+        for x in 40..160 {
+            let r = ((x as f32 + 0.5 - 100.0).powi(2) + (y as f32 + 0.5 - 100.0).powi(2)).sqrt();
+            // Shading, not coverage: colour over alpha (a rare crack
+            // where pieces diced at different rates meet leaves a sample
+            // uncovered; see the issue notes).
+            let a = fb.rgba[(y * fb.width + x) * 4 + 3];
+            if r < 70.0 && a > 0.9 {
+                darkest = darkest.min(px(x, y) / a);
+            }
+        }
+    }
+    assert!(darkest > 0.999, "a pixel of the lit disk is {darkest}");
+    // The paraboloid opens away from the eye: its apex faces the light.
+    let rib = format!("{HEADER}WorldBegin\n{light}Translate 0 0 5\nParaboloid 0.8 0 0.8 360\nWorldEnd\n");
+    let c = render(&rib);
+    let fb = &c.frames[0].image;
+    let centre: f32 = (99..101).flat_map(|y| (99..101).map(move |x| (x, y))).map(|(x, y)| fb.rgba[(y * fb.width + x) * 4]).sum::<f32>() / 4.0;
+    assert!(centre > 0.99, "the paraboloid's apex is shaded {centre}");
+}
