@@ -25,7 +25,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -89,36 +88,8 @@ def bound(stars: np.ndarray) -> list[float]:
 
 
 def write_stars(stars: np.ndarray) -> None:
-    for x, y, z, r, cr, cg, cb in stars:
-        ri.AttributeBegin()
-        ri.Translate(float(x), float(y), float(z))
-        ri.Color([float(cr), float(cg), float(cb)])
-        ri.Opacity([1, 1, 1])
-        ri.Sphere(float(r), -float(r), float(r), 360)
-        ri.Opacity([0.5, 0.5, 0.5])
-        r1 = 1.3 * float(r)
-        ri.Sphere(r1, -r1, r1, 360)
-        ri.Opacity([0.02, 0.02, 0.03])
-        ri.ShadingRate(16)
-        r2 = 25 * float(r)
-        ri.Sphere(r2, -r2, r2, 360)
-        ri.AttributeEnd()
-
-
-def write_frame(path: Path, body: Callable[[], object]) -> None:
-    ri.Begin(str(path))
-    ri.Format(768, 768, 1)
-    ri.PixelSamples(3, 3)
-    ri.PixelFilter("gaussian", 2, 2)
-    ri.Display(str(path.with_suffix(".png")), "png", "rgba")
-    ri.Projection(ri.PERSPECTIVE, {ri.FOV: 40})
-    ri.Translate(0, 0, 30)
-    ri.Rotate(-60, 1, 0, 0)
-    ri.WorldBegin()
-    ri.Surface("constant")
-    body()
-    ri.WorldEnd()
-    ri.End()
+    """The stars of float32 records (x y z r r g b), as the seed frame has them."""
+    seedscene.write_stars(stars[:, :3], stars[:, 3], stars[:, 4:])
 
 
 def scenes(d: Path, n: int) -> dict[str, Path]:
@@ -127,13 +98,13 @@ def scenes(d: Path, n: int) -> dict[str, Path]:
     chunks = [stars[starts[k] : starts[k + 1]] for k in range(ncell)]
     out = {}
     out["inline"] = d / "inline.rib"
-    write_frame(out["inline"], lambda: write_stars(stars))
+    seedscene.write_world(out["inline"], lambda: write_stars(stars))
     for k, c in enumerate(chunks):
         ri.Begin(str(d / f"cell{k}.rib"))
         write_stars(c)
         ri.End()
     out["DelayedReadArchive"] = d / "archives.rib"
-    write_frame(
+    seedscene.write_world(
         out["DelayedReadArchive"],
         lambda: [
             ri.Procedural(ri.DELAYEDREADARCHIVE, [str(d / f"cell{k}.rib")], bound(c))
@@ -146,7 +117,7 @@ def scenes(d: Path, n: int) -> dict[str, Path]:
     (d / "helper.py").write_text(HELPER)
     command = f"{sys.executable} {d / 'helper.py'} {d / 'stars.npy'} {d / 'starts.npy'}"
     out["RunProgram"] = d / "program.rib"
-    write_frame(
+    seedscene.write_world(
         out["RunProgram"],
         lambda: [
             ri.Procedural(ri.RUNPROGRAM, [command, str(k)], bound(c))
@@ -162,7 +133,7 @@ def scenes(d: Path, n: int) -> dict[str, Path]:
         cmd = [cc, "-shared", "-fPIC", "-O2", "-I", lichtspiel.include_dir(), "-o", so, src]
         subprocess.run(cmd, check=True)
         out["DynamicLoad"] = d / "plugin.rib"
-        write_frame(
+        seedscene.write_world(
             out["DynamicLoad"],
             lambda: [
                 ri.Procedural(

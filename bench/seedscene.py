@@ -7,6 +7,7 @@ plus a bulge, seen at an angle).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,20 +31,9 @@ def star_cloud(n: int, seed: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return pos, radius, colour
 
 
-def write_frame(path: Path, n: int = 14000, res: int = 768, samples: int = 3) -> None:
-    """Writes the frame: opaque star, prominence (1.3 r, semi-transparent)
-    and glow (25 r, opacity 0.02 0.02 0.03) per star."""
-    pos, radius, colour = star_cloud(n)
-    ri.Begin(str(path))
-    ri.Format(res, res, 1)
-    ri.PixelSamples(samples, samples)
-    ri.PixelFilter("gaussian", 2, 2)
-    ri.Display(str(path.with_suffix(".png")), "png", "rgba")
-    ri.Projection(ri.PERSPECTIVE, {ri.FOV: 40})
-    ri.Translate(0, 0, 30)
-    ri.Rotate(-60, 1, 0, 0)
-    ri.WorldBegin()
-    ri.Surface("constant")
+def write_stars(pos: np.ndarray, radius: np.ndarray, colour: np.ndarray) -> None:
+    """Writes each star's three spheres: opaque star, prominence (1.3 r,
+    semi-transparent) and glow (25 r, opacity 0.02 0.02 0.03)."""
     for p, r, c in zip(pos, radius, colour, strict=True):
         ri.AttributeBegin()
         ri.Translate(float(p[0]), float(p[1]), float(p[2]))
@@ -58,8 +48,29 @@ def write_frame(path: Path, n: int = 14000, res: int = 768, samples: int = 3) ->
         r2 = 25 * float(r)
         ri.Sphere(r2, -r2, r2, 360)
         ri.AttributeEnd()
+
+
+def write_world(path: Path, world: Callable[[], object], res: int = 768, samples: int = 3) -> None:
+    """Writes the frame's options and camera, then what ``world`` writes
+    between WorldBegin and WorldEnd (under a constant surface)."""
+    ri.Begin(str(path))
+    ri.Format(res, res, 1)
+    ri.PixelSamples(samples, samples)
+    ri.PixelFilter("gaussian", 2, 2)
+    ri.Display(str(path.with_suffix(".png")), "png", "rgba")
+    ri.Projection(ri.PERSPECTIVE, {ri.FOV: 40})
+    ri.Translate(0, 0, 30)
+    ri.Rotate(-60, 1, 0, 0)
+    ri.WorldBegin()
+    ri.Surface("constant")
+    world()
     ri.WorldEnd()
     ri.End()
+
+
+def write_frame(path: Path, n: int = 14000, res: int = 768, samples: int = 3) -> None:
+    """Writes the frame of ``n`` stars (see [`write_stars`])."""
+    write_world(path, lambda: write_stars(*star_cloud(n)), res, samples)
 
 
 if __name__ == "__main__":
