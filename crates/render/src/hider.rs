@@ -1403,7 +1403,7 @@ const MAX_TURN: f32 = std::f32::consts::PI / 12.0;
 /// Raster-space bound and depth range of a camera-space box; `None` if the
 /// box lies wholly outside the clipping range, `Some(None)` if it crosses
 /// the eye plane (no finite raster bound).
-fn raster_bound(camera: &Camera, b: &Bound3) -> Option<Option<(Rect, f32, f32)>> {
+pub(crate) fn raster_bound(camera: &Camera, b: &Bound3) -> Option<Option<(Rect, f32, f32)>> {
     if b.is_empty() || b.max.z < camera.near || b.min.z > camera.far {
         return None;
     }

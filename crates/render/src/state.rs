@@ -1053,28 +1053,25 @@ impl<'s> Renderer<'s> {
         }
     }
 
-    /// RISpec's `detail` of an object-space bound: the area in pixels of
-    /// its raster bound (RI_INFINITY if it reaches behind the eye).
-    fn raster_detail(&self, bound: &[f32; 6]) -> f32 {
+    /// An object-space bound (`[x0 x1 y0 y1 z0 z1]`) in camera space.
+    fn camera_bound(&self, bound: &[f32; 6]) -> Bound3 {
         let [x0, x1, y0, y1, z0, z1] = *bound;
-        let cb = Bound3::new(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1)).transform(&self.camera_from_object());
+        Bound3::new(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1)).transform(&self.camera_from_object())
+    }
+
+    /// RISpec's `detail` of an object-space bound: the area in pixels of
+    /// its raster bound (RI_INFINITY if it reaches past the near plane,
+    /// 0 if it lies outside the clipping range).
+    fn raster_detail(&self, bound: &[f32; 6]) -> f32 {
         let camera = Self::frame_camera(&self.frame_options());
-        if camera.is_perspective() && cb.min.z <= 1e-6 {
-            return f32::INFINITY;
+        match hider::raster_bound(&camera, &self.camera_bound(bound)) {
+            None => 0.0,
+            Some(None) => f32::INFINITY,
+            Some(Some((r, _, _))) => {
+                let area = (r.x1 - r.x0) * (r.y1 - r.y0);
+                if area.is_finite() { area.max(0.0) } else { f32::INFINITY }
+            }
         }
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for i in 0..8 {
-            let c = Vec3::new(
-                if i & 1 == 0 { cb.min.x } else { cb.max.x },
-                if i & 2 == 0 { cb.min.y } else { cb.max.y },
-                if i & 4 == 0 { cb.min.z } else { cb.max.z },
-            );
-            let r = camera.raster(c);
-            lo = lo.min(r);
-            hi = hi.max(r);
-        }
-        let area = (hi.x - lo.x) * (hi.y - lo.y);
-        if area.is_finite() { area.max(0.0) } else { f32::INFINITY }
     }
 
     fn procedural_dirs(&self) -> Vec<PathBuf> {
@@ -1164,9 +1161,10 @@ impl<'s> Renderer<'s> {
         }
     }
 
+    /// Queues a delayed procedural of object-space `bound`, to be read
+    /// with the state in force now.
     fn delay(&mut self, source: DelayedSource, bound: &[f32; 6], loc: Option<&Loc>) {
-        let [x0, x1, y0, y1, z0, z1] = *bound;
-        let cb = Bound3::new(Vec3::new(x0, y0, z0), Vec3::new(x1, y1, z1)).transform(&self.camera_from_object());
+        let cb = self.camera_bound(bound);
         let mut path = self.delayed_path.clone();
         path.push(self.delayed.len() as u32);
         let snap = DelayedSnapshot {
