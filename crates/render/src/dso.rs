@@ -405,7 +405,8 @@ fn sum(v: &[RtInt]) -> usize {
     v.iter().map(|&x| count(x)).sum()
 }
 
-fn light_handle(h: usize) -> Handle {
+/// The RIB handle of a light or object handle a plugin was given.
+fn handle(h: usize) -> Handle {
     Handle::Name(format!("__dynamicload_{h}"))
 }
 
@@ -421,14 +422,12 @@ impl Collector {
         for (&t, &v) in tokens.iter().zip(&values) {
             // SAFETY: tokens are NUL-ended strings.
             let token = unsafe { string(t) };
-            let decl = if token.contains(char::is_whitespace) || token.contains('[') {
-                Decl::parse(&token).map(|(d, _)| d)
-            } else {
-                self.ctx.decls.lookup(&token)
-            };
-            let Some(decl) = decl else {
-                self.errors.push(format!("the plugin passed the undeclared parameter \"{token}\""));
-                continue;
+            let decl = match self.ctx.decls.resolve(&token) {
+                Ok(decl) => decl,
+                Err(e) => {
+                    self.errors.push(format!("the plugin's parameter \"{token}\": {e}"));
+                    continue;
+                }
             };
             let len = decl.element_size(self.ctx.ncolor) * counts.of(decl.class);
             // SAFETY: the value of a parameter of this declaration holds
@@ -600,18 +599,18 @@ extern "C" fn declare(name: RtToken, decl: RtToken) -> RtToken {
     name
 }
 extern "C" fn illuminate(h: RtPointer, on: RtBoolean) {
-    push(Request::Illuminate { light: light_handle(h as usize), onoff: on != 0 });
+    push(Request::Illuminate { light: handle(h as usize), onoff: on != 0 });
 }
 extern "C" fn object_begin() -> RtPointer {
     let h = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
-    push(Request::ObjectBegin { handle: light_handle(h) });
+    push(Request::ObjectBegin { handle: handle(h) });
     h as RtPointer
 }
 extern "C" fn object_end() {
     push(Request::ObjectEnd {});
 }
 extern "C" fn object_instance(h: RtPointer) {
-    push(Request::ObjectInstance { handle: light_handle(h as usize) });
+    push(Request::ObjectInstance { handle: handle(h as usize) });
 }
 fn shader_like(name: RtToken, n: RtInt, t: Tokens, v: Values, make: impl FnOnce(String, ParamList) -> Request) {
     // SAFETY: a NUL-ended string.
@@ -632,7 +631,7 @@ extern "C" fn atmosphere_v(name: RtToken, n: RtInt, t: Tokens, v: Values) {
 }
 extern "C" fn light_source_v(name: RtToken, n: RtInt, t: Tokens, v: Values) -> RtPointer {
     let h = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
-    shader_like(name, n, t, v, |name, params| Request::LightSource { name, handle: light_handle(h), params });
+    shader_like(name, n, t, v, |name, params| Request::LightSource { name, handle: handle(h), params });
     h as RtPointer
 }
 extern "C" fn sphere_v(radius: f32, zmin: f32, zmax: f32, thetamax: f32, n: RtInt, t: Tokens, v: Values) {

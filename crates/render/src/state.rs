@@ -977,11 +977,21 @@ impl<'s> Renderer<'s> {
         if p.is_absolute() {
             return p.exists().then(|| p.to_path_buf());
         }
+        self.search_dirs(path).into_iter().map(|d| d.join(name)).find(|c| c.exists())
+    }
+
+    /// The folders of a searchpath, then that of the file being read.
+    fn search_dirs(&self, path: &[String]) -> Vec<PathBuf> {
         let mut dirs: Vec<PathBuf> = path.iter().map(PathBuf::from).collect();
-        if let Some(d) = self.base_dir.last() {
-            dirs.push(d.clone());
-        }
-        dirs.into_iter().map(|d| d.join(name)).find(|c| c.exists())
+        dirs.extend(self.base_dir.last().cloned());
+        dirs
+    }
+
+    /// Whether a procedural met now waits for the first bucket its bound
+    /// reaches (in the world), rather than being read at once (in an
+    /// object definition).
+    fn defers_procedurals(&self) -> bool {
+        self.in_world && self.defining.is_none()
     }
 
     /// Reads an archive now; `request` names the request in errors.
@@ -1019,7 +1029,7 @@ impl<'s> Renderer<'s> {
                 // In the world the archive is read when the first bucket
                 // its bound reaches is rendered; elsewhere (an object
                 // definition) at once.
-                Some(file) if self.in_world && self.defining.is_none() => {
+                Some(file) if self.defers_procedurals() => {
                     self.delay(DelayedSource::Archive(file.clone()), bound, loc)
                 }
                 Some(file) => {
@@ -1037,7 +1047,7 @@ impl<'s> Renderer<'s> {
                 [command, data, ..] => {
                     let detail = self.raster_detail(bound);
                     let source = DelayedSource::Program { command: command.clone(), data: data.clone(), detail };
-                    if self.in_world && self.defining.is_none() {
+                    if self.defers_procedurals() {
                         self.delay(source, bound, loc);
                     } else {
                         self.run_program(command, data, detail, loc);
@@ -1075,9 +1085,7 @@ impl<'s> Renderer<'s> {
     }
 
     fn procedural_dirs(&self) -> Vec<PathBuf> {
-        let mut dirs: Vec<PathBuf> = self.options.procedural_path.iter().map(PathBuf::from).collect();
-        dirs.extend(self.base_dir.last().cloned());
-        dirs
+        self.search_dirs(&self.options.procedural_path)
     }
 
     fn plugin_context(&self) -> crate::dso::Context {
@@ -1109,7 +1117,7 @@ impl<'s> Renderer<'s> {
     /// A plugin's procedural: delayed in the world, else subdivided now.
     fn plugin_procedural(&mut self, proc: crate::dso::DsoProc, bound: &[f32; 6], loc: Option<&Loc>) {
         let detail = self.raster_detail(bound);
-        if self.in_world && self.defining.is_none() {
+        if self.defers_procedurals() {
             self.delay(DelayedSource::Plugin { proc: Arc::new(proc), detail }, bound, loc);
         } else {
             self.run_plugin(&proc, detail, loc);

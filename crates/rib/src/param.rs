@@ -47,6 +47,14 @@ impl Param {
     }
 }
 
+impl Declarations {
+    /// The declaration of a token: an inline one (`"uniform float x"`) or
+    /// the one `name` was declared with (or a standard one).
+    pub fn resolve(&self, token: &str) -> Result<Decl, ErrorKind> {
+        resolve_token(token, self).map(|(decl, _, _)| decl)
+    }
+}
+
 /// Resolves a token to (declaration, bare name, whether it was inline).
 pub(crate) fn resolve_token(token: &str, decls: &Declarations) -> Result<(Decl, Arc<str>, bool), ErrorKind> {
     if token.contains(char::is_whitespace) || token.contains('[') {
